@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import importlib
 import sys
 
@@ -42,33 +43,42 @@ def _register_all() -> None:
                 continue
             raise
         module.register(**groups)
+    for group in groups.values():
+        for info in group.registered_commands:
+            info.callback = _user_errors(info.callback)
+
+
+def _user_errors(callback):
+    """Wrap a command so a GwtoolError prints one red line and exits 2, also under typer's CliRunner."""
+    if getattr(callback, "_gwtool_wrapped", False):
+        return callback
+
+    @functools.wraps(callback)
+    def wrapper(*args, **kwargs):
+        from gwtool.errors import GwtoolError
+
+        try:
+            return callback(*args, **kwargs)
+        except GwtoolError as exc:
+            typer.secho(f"error: {exc}", err=True, fg="red")
+            raise typer.Exit(exc.exit_code) from None
+
+    wrapper._gwtool_wrapped = True
+    return wrapper
 
 
 _register_all()
 
 
 def main() -> None:
-    """Entry point: run the app, print user errors (GwtoolError, ValueError from validation) on one line."""
+    """Entry point: typer handles usage errors (exit 2); user errors (GwtoolError) print one line and exit 2."""
     from gwtool.errors import GwtoolError
 
     try:
-        rv = app(standalone_mode=False)
+        app()
     except GwtoolError as exc:
         typer.secho(f"error: {exc}", err=True, fg="red")
         sys.exit(exc.exit_code)
-    except (typer.Abort, KeyboardInterrupt):
-        typer.secho("aborted", err=True)
-        sys.exit(130)
-    except SystemExit:
-        raise
-    except Exception as exc:  # click usage errors arrive here in non-standalone mode
-        import click
-
-        if isinstance(exc, click.exceptions.ClickException):
-            exc.show()
-            sys.exit(2)
-        raise
-    sys.exit(rv if isinstance(rv, int) else 0)
 
 
 if __name__ == "__main__":
