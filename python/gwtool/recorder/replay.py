@@ -1,0 +1,69 @@
+"""Render a demonstration episode to an animated GIF: the focus-window frames scaled up, each annotated
+with the step, the command that led to it and, on the last frame, how the episode ended."""
+
+from __future__ import annotations
+
+import io
+from pathlib import Path
+
+import numpy as np
+
+from gwtool.demo.format import DemoEpisode, load_episode
+from gwtool.errors import GwtoolError
+from gwtool.fileio import atomic_write_bytes
+from gwtool.recorder.session import ACTION_NAMES
+_BANNER_PX = 40
+
+
+def resolve_episode_path(path: str | Path) -> Path:
+    """Accept DIR/episode_00003.npz, DIR/episode_00003 or DIR/3."""
+    path = Path(path)
+    if path.is_file():
+        return path
+    candidates = [path.with_name(path.name + ".npz")]
+    if path.name.isdigit():
+        candidates.append(path.with_name(f"episode_{int(path.name):05d}.npz"))
+    for cand in candidates:
+        if cand.is_file():
+            return cand
+    raise GwtoolError("no such demonstration episode", path)
+
+
+def annotated_frames(episode: DemoEpisode, scale: int = 4) -> list[np.ndarray]:
+    """RGB frames (T+1) of the focus window, nearest-neighbour scaled, with a text banner on top."""
+    import cv2
+
+    if scale < 1:
+        raise GwtoolError(f"scale must be at least 1 (got {scale})")
+    out = []
+    t_total = episode.steps
+    for t, frame in enumerate(episode.frames):
+        big = cv2.resize(frame, None, fx=scale, fy=scale, interpolation=cv2.INTER_NEAREST)
+        rgb = cv2.cvtColor(big, cv2.COLOR_GRAY2RGB)
+        banner = np.zeros((_BANNER_PX, rgb.shape[1], 3), dtype=np.uint8)
+        action = "reset" if t == 0 else ACTION_NAMES[int(episode.actions[t - 1])]
+        cv2.putText(banner, f"step {t}/{t_total}  {action}", (6, 16), cv2.FONT_HERSHEY_SIMPLEX, 0.45,
+                    (255, 255, 255), 1, cv2.LINE_AA)
+        line2 = f"target {episode.target}"
+        if t == t_total:
+            outcome = "aborted" if episode.aborted else ("success" if episode.success else
+                                                         (episode.terminal_reason or "no goal"))
+            line2 += f"  -> {outcome}"
+        cv2.putText(banner, line2, (6, 34), cv2.FONT_HERSHEY_SIMPLEX, 0.45, (255, 220, 120), 1, cv2.LINE_AA)
+        out.append(np.vstack([banner, rgb]))
+    return out
+
+
+def render_gif(episode_path: str | Path, out_path: str | Path, scale: int = 4, fps: float = 8.0) -> Path:
+    """Write the episode as a looping GIF (atomically; a bad episode file leaves `out_path` untouched)."""
+    import imageio.v3 as iio
+
+    if fps <= 0:
+        raise GwtoolError(f"fps must be positive (got {fps})")
+    episode = load_episode(resolve_episode_path(episode_path))
+    frames = annotated_frames(episode, scale)
+    buf = io.BytesIO()
+    iio.imwrite(buf, np.stack(frames), extension=".gif", duration=1000.0 / fps, loop=0)
+    out_path = Path(out_path)
+    atomic_write_bytes(out_path, buf.getvalue())
+    return out_path

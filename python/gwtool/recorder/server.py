@@ -1,0 +1,196 @@
+"""The recorder's local HTTP server (standard library only): the page, its JSON API and PNG frames.
+
+API: POST /api/start, POST /api/command {"action": 0|1|2|"forward"|"backward"|"rotate"},
+POST /api/abort, POST /api/finish, GET /api/state[?images=1], GET /api/view.png, GET /api/window.png.
+POST answers carry the new state with both images inline (data URLs) so a key press costs one round trip.
+"""
+
+from __future__ import annotations
+
+import base64
+import errno
+import ipaddress
+import json
+import socket
+import threading
+from http import HTTPStatus
+from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
+from importlib import resources
+from typing import Any
+from urllib.parse import parse_qs, urlsplit
+
+import numpy as np
+
+from gwtool.errors import GwtoolError
+from gwtool.recorder.session import RecordingSession, SessionStateError
+
+_STATIC = {"/": ("index.html", "text/html; charset=utf-8"), "/index.html": ("index.html", "text/html; charset=utf-8"),
+           "/app.js": ("app.js", "text/javascript; charset=utf-8"), "/style.css": ("style.css", "text/css; charset=utf-8")}
+_MAX_BODY = 4096
+
+
+def is_loopback(host: str) -> bool:
+    """True for 127.0.0.0/8, ::1 and 'localhost'."""
+    if host == "localhost":
+        return True
+    try:
+        return ipaddress.ip_address(host).is_loopback
+    except ValueError:
+        return False
+
+
+def encode_png(image: np.ndarray) -> bytes:
+    """PNG bytes of a grey (H, W) or RGB (H, W, 3) uint8 image."""
+    import cv2
+
+    img = np.asarray(image, dtype=np.uint8)
+    if img.ndim == 3:
+        img = cv2.cvtColor(img, cv2.COLOR_RGB2BGR)
+    ok, buf = cv2.imencode(".png", img, [cv2.IMWRITE_PNG_COMPRESSION, 1])
+    if not ok:
+        raise RuntimeError("PNG encoding failed")
+    return buf.tobytes()
+
+
+def _data_url(png: bytes) -> str:
+    return "data:image/png;base64," + base64.b64encode(png).decode("ascii")
+
+
+def static_text(name: str) -> bytes:
+    """A file of the page shipped inside the package (gwtool/recorder/static/)."""
+    return resources.files("gwtool.recorder").joinpath("static", name).read_bytes()
+
+
+class _Handler(BaseHTTPRequestHandler):
+    server: "RecorderServer"
+    protocol_version = "HTTP/1.1"
+
+    def log_message(self, format: str, *args: Any) -> None:  # keep the operator's terminal for progress
+        pass
+
+    # ---- plumbing ----------------------------------------------------------------------------
+    def _send(self, status: int, body: bytes, content_type: str) -> None:
+        self.send_response(status)
+        self.send_header("Content-Type", content_type)
+        self.send_header("Content-Length", str(len(body)))
+        self.send_header("Cache-Control", "no-store")
+        self.end_headers()
+        self.wfile.write(body)
+
+    def _json(self, payload: dict[str, Any], status: int = HTTPStatus.OK) -> None:
+        self._send(status, json.dumps(payload).encode("utf-8"), "application/json")
+
+    def _error(self, status: int, message: str) -> None:
+        self._json({"error": message}, status)
+
+    def _body(self) -> dict[str, Any]:
+        length = int(self.headers.get("Content-Length") or 0)
+        if length > _MAX_BODY:
+            raise GwtoolError("request body too large")
+        raw = self.rfile.read(length) if length else b""
+        if not raw.strip():
+            return {}
+        try:
+            body = json.loads(raw)
+        except json.JSONDecodeError:
+            raise GwtoolError("request body is not JSON") from None
+        if not isinstance(body, dict):
+            raise GwtoolError("request body must be a JSON object")
+        return body
+
+    def _with_images(self, state: dict[str, Any]) -> dict[str, Any]:
+        session = self.server.session
+        state["view_png"] = _data_url(encode_png(session.view_rgb()))
+        state["window_png"] = _data_url(encode_png(session.window_gray()))
+        return state
+
+    # ---- routes ------------------------------------------------------------------------------
+    def do_GET(self) -> None:
+        url = urlsplit(self.path)
+        session = self.server.session
+        if url.path in _STATIC:
+            name, ctype = _STATIC[url.path]
+            self._send(HTTPStatus.OK, static_text(name), ctype)
+        elif url.path == "/api/state":
+            images = parse_qs(url.query).get("images", ["0"])[0] not in ("0", "")
+            state = session.state()
+            self._json(self._with_images(state) if images else state)
+        elif url.path == "/api/view.png":
+            self._send(HTTPStatus.OK, encode_png(session.view_rgb()), "image/png")
+        elif url.path == "/api/window.png":
+            self._send(HTTPStatus.OK, encode_png(session.window_gray()), "image/png")
+        else:
+            self._error(HTTPStatus.NOT_FOUND, f"no such page {url.path}")
+
+    def do_POST(self) -> None:
+        url = urlsplit(self.path)
+        session = self.server.session
+        routes = {
+            "/api/start": lambda body: session.start(),
+            "/api/command": lambda body: session.command(body.get("action")),
+            "/api/abort": lambda body: session.abort(),
+            "/api/finish": lambda body: session.finish(),
+        }
+        if url.path not in routes:
+            self._error(HTTPStatus.NOT_FOUND, f"no such endpoint {url.path}")
+            return
+        try:
+            state = routes[url.path](self._body())
+        except SessionStateError as exc:
+            self._error(HTTPStatus.CONFLICT, str(exc))
+            return
+        except GwtoolError as exc:
+            self._error(HTTPStatus.BAD_REQUEST, str(exc))
+            return
+        self._json(self._with_images(state))
+
+
+class RecorderServer(ThreadingHTTPServer):
+    """ThreadingHTTPServer bound to one RecordingSession; the session's lock serialises commands."""
+
+    daemon_threads = True
+
+    def __init__(self, session: RecordingSession, host: str = "127.0.0.1", port: int = 8765) -> None:
+        self.session = session
+        self.address_family = socket.AF_INET6 if ":" in host else socket.AF_INET
+        try:
+            super().__init__((host, port), _Handler)
+        except OSError as exc:
+            if exc.errno == errno.EADDRINUSE:
+                raise GwtoolError(f"port {port} on {host} is already in use; try --port {free_port(host, port)}") from None
+            if exc.errno in (errno.EADDRNOTAVAIL, errno.EAFNOSUPPORT) or isinstance(exc, socket.gaierror):
+                raise GwtoolError(f"cannot bind to address {host} ({exc.strerror or exc})") from None
+            raise
+        self._thread: threading.Thread | None = None
+
+    @property
+    def url(self) -> str:
+        host, port = self.server_address[:2]
+        host = f"[{host}]" if ":" in str(host) else host
+        return f"http://{host}:{port}/"
+
+    def start_background(self) -> "RecorderServer":
+        """Serve from a daemon thread (the caller keeps the terminal for progress)."""
+        self._thread = threading.Thread(target=self.serve_forever, kwargs={"poll_interval": 0.1}, daemon=True)
+        self._thread.start()
+        return self
+
+    def stop(self) -> None:
+        """Stop serving and release the port."""
+        if self._thread is not None:
+            self.shutdown()
+            self._thread.join(timeout=5)
+        self.server_close()
+
+
+def free_port(host: str = "127.0.0.1", near: int = 8765) -> int:
+    """A port that is free right now, preferring the few after `near` (for the port-in-use message)."""
+    family = socket.AF_INET6 if ":" in host else socket.AF_INET
+    for port in [*range(near + 1, min(near + 11, 65536)), 0]:
+        with socket.socket(family, socket.SOCK_STREAM) as s:
+            try:
+                s.bind((host, port))
+            except OSError:
+                continue
+            return int(s.getsockname()[1])
+    raise GwtoolError(f"no free port on {host}")
