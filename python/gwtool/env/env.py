@@ -1,0 +1,331 @@
+"""GuidewireEnv: the Gymnasium environment where the rodsim wire, a phantom and the paper's task meet.
+
+Actions Discrete(3) (forward, backward, rotate; paper "Action"), observation uint8 (4, 84, 84) focus
+windows newest last (paper "State"), rewards and episode end per the paper's "Rewards"; physics is the
+real rodsim Wire inside the phantom's lumen, reset from a snapshot plus a short random initial motion.
+"""
+
+from __future__ import annotations
+
+import time
+from collections import deque
+from pathlib import Path
+from typing import Any, Mapping, Sequence
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from gwtool.env.actions import FORWARD, ROTATE, RollerDrive
+from gwtool.env.config import EnvConfig
+from gwtool.env.render import FocusRenderer, OverviewRenderer
+from gwtool.env.task import MAX_STEPS, SIM_ERROR, TaskSpec, TaskTracker
+from gwtool.errors import GwtoolError
+
+
+def load_phantom(phantom):
+    """A Phantom from a bundled name, a folder, or an already loaded Phantom."""
+    if hasattr(phantom, "mask") and hasattr(phantom, "targets"):
+        return phantom
+    from gwtool.phantom import Phantom
+
+    return Phantom.load(str(phantom) if isinstance(phantom, Path) else phantom)
+
+
+def resolve_targets(ph, stage: str | None, targets: str | Sequence[str] | None) -> list[str]:
+    """Target names of the episode draw: explicit names ("a,b", a list or "all"), else the stage's (data from the phantom)."""
+    if targets is None:
+        stages = dict(ph.stages)
+        if stage is None:
+            return list(ph.targets)
+        if stage not in stages:
+            raise GwtoolError(f"unknown stage {stage!r} (phantom has: {', '.join(stages) or 'none'})", getattr(ph, "id", None))
+        names = list(stages[stage])
+    elif isinstance(targets, str):
+        names = list(ph.targets) if targets == "all" else [t.strip() for t in targets.split(",") if t.strip()]
+    else:
+        names = [str(t) for t in targets]
+    unknown = [t for t in names if t not in ph.targets]
+    if unknown:
+        raise GwtoolError(
+            f"unknown target(s) {', '.join(unknown)} (phantom has: {', '.join(ph.targets)})", getattr(ph, "id", None)
+        )
+    if not names:
+        raise GwtoolError(f"no targets for stage {stage!r}", getattr(ph, "id", None))
+    return names
+
+
+def load_device(device):
+    """A rodsim Device: the default, a Device instance, or a YAML preset file."""
+    from gwtool.rodsim import Device
+
+    if device is None:
+        return Device.default()
+    if isinstance(device, (str, Path)):
+        return Device.from_yaml(str(device))
+    return device
+
+
+def _make_env(kwargs: dict[str, Any]) -> "GuidewireEnv":
+    return GuidewireEnv(**kwargs)
+
+
+class GuidewireEnv(gym.Env):
+    """Guidewire navigation in a phantom with the paper's actions, focus-window state and subgoal rewards."""
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
+
+    def __init__(
+        self,
+        phantom: Any = "lad2d",
+        stage: str | None = "proximal",
+        targets: str | Sequence[str] | None = None,
+        device: Any = None,
+        seed: int | None = None,
+        render_mode: str | None = None,
+        max_steps: int | None = None,
+        config: EnvConfig | Mapping[str, Any] | None = None,
+        **overrides: Any,
+    ) -> None:
+        self._init_kwargs = dict(
+            phantom=phantom, stage=stage, targets=targets, device=device, seed=seed,
+            render_mode=render_mode, max_steps=max_steps, config=config, **overrides,
+        )
+        cfg = config if isinstance(config, EnvConfig) else EnvConfig.from_mapping(config)
+        if max_steps is not None:
+            overrides["max_steps"] = max_steps
+        if overrides:
+            cfg = EnvConfig.from_mapping({**cfg.__dict__, **overrides})
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise GwtoolError(f"unknown render_mode {render_mode!r} (supported: rgb_array)")
+        self.config = cfg
+        self.render_mode = render_mode
+        self.phantom = ph = load_phantom(phantom)
+        if getattr(ph, "is_3d", False):
+            raise GwtoolError("the environment drives 2D (mask) phantoms; 3D phantoms are not supported yet", ph.id)
+        self.mm_per_px = float(ph.mm_per_px)
+        self.target_names = resolve_targets(ph, stage, targets)
+        self.stage = stage
+        self.specs = {n: TaskSpec.from_target(n, ph.targets[n], cfg) for n in self.target_names}
+        self.wire = self._build_wire(ph, device, seed)
+        self._start = self.wire.snapshot()
+        self.drive = RollerDrive(cfg.advance_mm, cfg.rotate_deg, cfg.max_roller_deg, cfg.initial_rotation_sign)
+        self.focus = FocusRenderer(ph.mask, cfg)
+        self._overview: OverviewRenderer | None = None
+        self._expert = None
+        self.action_space = spaces.Discrete(3)
+        self.observation_space = spaces.Box(0, 255, (cfg.frame_stack, cfg.obs_size, cfg.obs_size), np.uint8)
+        self._seed = seed
+        self._seeded = False
+        self.sim_errors = 0
+        self.task = TaskTracker(self.specs[self.target_names[0]], cfg)
+        self._frames: deque[np.ndarray] = deque(maxlen=cfg.frame_stack)
+        self._steps = 0
+        self._done = True
+        self._reason = ""
+        self._success = False
+        self._sim_time = 0.0
+        self.tip_trace: list[np.ndarray] = []
+        self._refresh()
+
+    # -- construction -------------------------------------------------------------------------
+    def _build_wire(self, ph, device, seed):
+        from gwtool.rodsim import Catheter, Lumen2D, Wire
+
+        dev = load_device(device)
+        lumen = Lumen2D(np.asarray(ph.mask, dtype=bool), float(ph.mm_per_px), float(ph.depth_mm))
+        path_mm = np.asarray(ph.catheter_path_px, dtype=np.float64) * float(ph.mm_per_px)
+        cath = Catheter(path_mm=path_mm, inner_diameter_mm=float(ph.catheter_inner_diameter_mm))
+        return Wire(dev, lumen, cath, tip_offset_mm=0.0, seed=int(seed or 0))
+
+    def __reduce__(self):
+        # Pickling rebuilds a fresh environment from the constructor arguments (the wire state is not
+        # carried), which is what vector environments and multiprocessing need.
+        return (_make_env, (self._init_kwargs,))
+
+    # -- state ----------------------------------------------------------------------------------
+    def wire_px(self) -> np.ndarray:
+        """Wire node positions (n, 2) in phantom pixels (x, y), node 0 proximal."""
+        return np.asarray(self.wire.positions)[:, :2] / self.mm_per_px
+
+    @property
+    def spec(self) -> TaskSpec:
+        """The current episode's target geometry."""
+        return self.task.spec
+
+    @property
+    def last_frame(self) -> np.ndarray:
+        """The newest 84x84 focus-window frame."""
+        return self._frames[-1]
+
+    @property
+    def tip_px(self) -> np.ndarray:
+        return self._tip_px
+
+    def _refresh(self) -> np.ndarray:
+        """Read the wire once and draw the newest frame."""
+        self._wire_px = self.wire_px()
+        self._tip_px = self._wire_px[-1].copy()
+        discs = np.vstack([self.task.remaining_subgoals_px, self.spec.goal_px[None, :]])
+        frame = self.focus.frame(self._wire_px, self._tip_px, discs)
+        self._frames.append(frame)
+        return frame
+
+    def _obs(self) -> np.ndarray:
+        return np.stack(self._frames)
+
+    def _info(self, wall_time_s: float = 0.0, step_sim_s: float = 0.0) -> dict[str, Any]:
+        w = self.wire
+        d = np.asarray(w.tip_direction, dtype=np.float64)
+        flags = w.flags
+        return {
+            "tip_px": self._tip_px.copy(),
+            "tip_mm": np.asarray(w.tip_position, dtype=np.float64),
+            "tip_angle": float(np.degrees(np.arctan2(d[1], d[0]))),
+            "goal": self.spec.name,
+            "subgoals_reached": self.task.subgoals_reached,
+            "path_distance_px": self.path_distance_px(),
+            "max_wall_force": float(w.max_wall_force),
+            "stuck": bool(flags.stuck),
+            "folded": bool(flags.folded),
+            "terminal_reason": self._reason,
+            "sim_time_s": float(step_sim_s),
+            "wall_time_s": float(wall_time_s),
+            "roller_mm": float(self.drive.roller_mm),
+            "roller_deg": float(self.drive.roller_deg),
+            "success": self._success,
+            "steps": self._steps,
+            "episode_sim_time_s": self._sim_time,
+            "sim_errors": self.sim_errors,
+        }
+
+    def path_distance_px(self) -> float:
+        """Path distance from the tip to the goal along the centreline (phantom's measure)."""
+        return float(self.phantom.distance_to_goal_px(self._tip_px, self.spec.name))
+
+    # -- gymnasium API ------------------------------------------------------------------------------
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        """Wire back to the start from the snapshot, goal drawn uniformly from the targets, random initial motion."""
+        if seed is None and not self._seeded:
+            seed = self._seed
+        super().reset(seed=seed)
+        self._seeded = True
+        options = options or {}
+        rng = self.np_random
+        name = options.get("target")
+        if name is None:
+            name = self.target_names[int(rng.integers(len(self.target_names)))]
+        elif name not in self.specs:
+            if name not in self.phantom.targets:
+                raise GwtoolError(f"unknown target {name!r} (phantom has: {', '.join(self.phantom.targets)})", self.phantom.id)
+            self.specs[name] = TaskSpec.from_target(name, self.phantom.targets[name], self.config)
+        self.task.reset(self.specs[name])
+        self.wire.restore(self._start)
+        self.drive.reset()
+        cfg = self.config
+        n_fwd = int(rng.integers(cfg.init_forward_max + 1)) if options.get("initial_motion", True) else 0
+        n_rot = int(rng.integers(cfg.init_rotate_max + 1)) if options.get("initial_motion", True) else 0
+        if not self._initial_motion([FORWARD] * n_fwd + [ROTATE] * n_rot):
+            self.wire.restore(self._start)
+            self.drive.reset()
+        self._steps = 0
+        self._sim_time = 0.0
+        self._done = False
+        self._reason = ""
+        self._success = False
+        self._frames.clear()
+        frame = self._refresh()
+        self.task.mark(self._tip_px)
+        while len(self._frames) < cfg.frame_stack:
+            self._frames.append(frame)
+        self.tip_trace = [self._tip_px.copy()]
+        if self._expert is not None:
+            self._expert.reset()
+        return self._obs(), self._info()
+
+    def _initial_motion(self, actions: list[int]) -> bool:
+        from gwtool.rodsim import Command
+
+        for a in actions:
+            adv, rot = self.drive.command(a)
+            if not self._physics_step(Command(advance_mm=adv, rotate_deg=rot)):
+                return False
+        return True
+
+    def _physics_step(self, command) -> bool:
+        """One robot command; False on a physics failure (flag or exception), never raises."""
+        try:
+            self.wire.step(command)
+            return not bool(self.wire.flags.sim_error)
+        except (RuntimeError, ArithmeticError, ValueError):
+            return False
+
+    def step(self, action):
+        if self._done:
+            raise RuntimeError("GuidewireEnv.step() called after the episode ended; call reset()")
+        if not self.action_space.contains(action):
+            raise ValueError(f"invalid action {action!r}: expected 0 (forward), 1 (backward) or 2 (rotate)")
+        from gwtool.rodsim import Command
+
+        t0 = time.perf_counter()
+        adv, rot = self.drive.command(int(action))
+        ok = self._physics_step(Command(advance_mm=adv, rotate_deg=rot))
+        self._steps += 1
+        step_sim = self.config.command_duration_s
+        self._sim_time += step_sim
+        terminated = truncated = False
+        if not ok:
+            # A physics failure ends the episode as truncated: not the agent's fault, not a terminal state.
+            self.sim_errors += 1
+            reward = self.config.step_reward
+            truncated = True
+            self._reason = SIM_ERROR
+            self._refresh_safely()
+        else:
+            self._refresh()
+            outcome = self.task.update(self._tip_px)
+            reward = outcome.reward
+            if outcome.terminated:
+                terminated = True
+                self._reason = outcome.reason
+                self._success = outcome.goal
+        if not (terminated or truncated) and self._steps >= self.config.max_steps:
+            truncated = True
+            self._reason = MAX_STEPS
+        self._done = terminated or truncated
+        self.tip_trace.append(self._tip_px.copy())
+        info = self._info(time.perf_counter() - t0, step_sim)
+        return self._obs(), float(reward), terminated, truncated, info
+
+    def _refresh_safely(self) -> None:
+        try:
+            self._refresh()
+        except (RuntimeError, ValueError, ArithmeticError):
+            self._frames.append(self._frames[-1] if self._frames else np.zeros((self.focus.size,) * 2, np.uint8))
+
+    def render(self):
+        """rgb_array: the whole phantom with wire, tip, tip trace, goal, subgoals and terminal signals."""
+        if self.render_mode != "rgb_array":
+            return None
+        return self.overview()
+
+    def overview(self, text: str | None = None) -> np.ndarray:
+        """The whole-phantom RGB view of the current state (independent of render_mode)."""
+        if self._overview is None:
+            self._overview = OverviewRenderer(self.phantom.mask, self.phantom.catheter_path_px)
+        s = self.spec
+        if text is None:
+            text = f"{s.name}  step {self._steps}" + (f"  {self._reason}" if self._reason else "")
+        return self._overview.frame(
+            self._wire_px, self._tip_px, s.goal_px, s.goal_radius_px, s.subgoals_px, self.task.reached,
+            s.subgoal_radius_px, s.terminals_px, s.terminal_radius_px, np.asarray(self.tip_trace), text,
+        )
+
+    # -- expert ---------------------------------------------------------------------------------------
+    def expert_action(self) -> int:
+        """The scripted expert's action for the current state (privileged: centreline and tip pose)."""
+        if self._expert is None:
+            from gwtool.env.expert import ScriptedExpert
+
+            self._expert = ScriptedExpert(self)
+        return self._expert.act()
