@@ -1,0 +1,162 @@
+"""`gwtool stats summary | compare | plot | motion`: thin wrappers over gwtool.stats."""
+
+from __future__ import annotations
+
+import json
+from enum import Enum
+from pathlib import Path
+from typing import List, Optional
+
+import typer
+
+
+class Metric(str, Enum):
+    steps = "steps"
+    time = "time"
+    reward = "reward"
+
+
+class Window(str, Enum):
+    last500 = "last500"
+    last100 = "last100"
+    first100 = "first100"
+    all = "all"
+
+
+class ZeroMethod(str, Enum):
+    wilcox = "wilcox"
+    pratt = "pratt"
+    zsplit = "zsplit"
+
+
+def _print_table(title: str, header: list[str], cells: list[list[str]]) -> None:
+    from rich.console import Console
+    from rich.table import Table
+
+    table = Table(title=title, show_lines=False)
+    for h in header:
+        table.add_column(h, overflow="fold")
+    for line in cells:
+        table.add_row(*line)
+    Console(width=max(120, 14 * len(header))).print(table)
+
+
+def summary(
+    runs: List[Path] = typer.Argument(..., help="Run folders or episodes.csv files."),
+    out: Optional[Path] = typer.Option(None, "-o", "--out", help="Folder for summary.csv and summary.md."),
+    window: int = typer.Option(100, help="Moving window (episodes) of the success rate."),
+) -> None:
+    """Table 2: success-rate milestones, steps / operating time / reward over first 100, last 100, last 500."""
+    from gwtool.fileio import atomic_write_text
+    from gwtool.stats.runs import load_runs
+    from gwtool.stats.summary import display_table, summarise, to_csv, to_markdown
+
+    rows = summarise(load_runs(runs), window=window)
+    header, cells = display_table(rows)
+    _print_table(f"Run summary (success-rate window {window} episodes)", header, cells)
+    if out is not None:
+        atomic_write_text(out / "summary.csv", to_csv(rows))
+        atomic_write_text(out / "summary.md", to_markdown(rows))
+        typer.echo(f"wrote {out / 'summary.csv'} and {out / 'summary.md'}")
+
+
+def compare(
+    run_a: Path = typer.Argument(..., help="Run A (folder or episodes.csv)."),
+    run_b: Path = typer.Argument(..., help="Run B (folder or episodes.csv)."),
+    metric: Metric = typer.Option(Metric.steps, help="steps, time (operating time) or reward per episode."),
+    window: Window = typer.Option(Window.last500, help="Episodes compared, episode-aligned."),
+    zero_method: ZeroMethod = typer.Option(ZeroMethod.wilcox, help="scipy zero_method for zero differences."),
+    as_json: bool = typer.Option(False, "--json", help="Print one JSON object."),
+) -> None:
+    """Paired Wilcoxon signed-rank test of A against B (d = A - B), significant at p < 0.001."""
+    from gwtool.stats.compare import compare_runs
+    from gwtool.stats.runs import load_run
+
+    res = compare_runs(load_run(run_a), load_run(run_b), metric.value, window.value, zero_method.value)
+    if as_json:
+        typer.echo(json.dumps(res.to_json()))
+        return
+    header = ["n", "non-zero", "statistic", "R+", "R-", "p-value", "median diff (A-B)", "effect size r", "p < 0.001"]
+    cells = [[str(res.n), str(res.n_nonzero), f"{res.statistic:g}", f"{res.r_plus:g}", f"{res.r_minus:g}",
+              f"{res.p_value:.3g}", f"{res.median_difference:g}", f"{res.effect_size:.3f}",
+              "yes" if res.significant else "no"]]
+    _print_table(f"Wilcoxon signed-rank, {metric.value}, {window.value}: {run_a} vs {run_b}", header, cells)
+
+
+def plot(
+    runs: List[Path] = typer.Argument(..., help="Run folders or episodes.csv files."),
+    out: Path = typer.Option(..., "-o", "--out", help="Folder for the PNG and SVG figures."),
+    window: int = typer.Option(100, help="Moving-average window (episodes)."),
+    per_phase: int = typer.Option(5, help="Trajectories drawn per phase (early, middle, late)."),
+) -> None:
+    """Figure 4 (success rate, steps, reward per episode) and Figure 5 (tip trajectories) per run."""
+    from rich.progress import track
+
+    from gwtool.stats.plots import plot_learning_curves, plot_trajectories
+    from gwtool.stats.runs import load_runs
+
+    loaded = load_runs(runs)
+    written = plot_learning_curves(loaded, out, window)
+    for run in track(loaded, description="trajectory figures"):
+        paths, note = plot_trajectories(run, out, per_phase)
+        written += paths
+        if note:
+            typer.echo(f"{run.name}: plain background ({note})", err=True)
+    for p in written:
+        typer.echo(f"wrote {p}")
+
+
+def motion(
+    runs: List[Path] = typer.Argument(..., help="Run folders with trajectories/."),
+    deadband: float = typer.Option(0.0, help="Tracker deadband (px): smaller moves stay invisible."),
+    out: Optional[Path] = typer.Option(None, "-o", "--out", help="Folder for motion CSVs and Figure 6c/d."),
+    as_json: bool = typer.Option(False, "--json", help="Print the rows as one JSON object."),
+) -> None:
+    """Figure 6c/d: visible tip displacement per command (F/B/R) per zone, and commands before moving."""
+    from rich.progress import track
+
+    from gwtool.errors import GwtoolError
+    from gwtool.fileio import atomic_write_text
+    from gwtool.stats.motion import DISPLACEMENT_BINS, WAIT_BINS, MotionStats
+    from gwtool.stats.plots import plot_motion
+    from gwtool.stats.runs import group_runs, load_runs
+    from gwtool.stats.trajectories import list_trajectories, load_trajectory
+
+    stats: dict[str, MotionStats] = {}
+    for model, members in group_runs(load_runs(runs)).items():
+        files = [f for r in members for f in list_trajectories(r.trajectories_dir)]
+        if not files:
+            raise GwtoolError("no trajectories/episode_NNNNN.npz files", members[0].trajectories_dir)
+        st = stats[model] = MotionStats(deadband=deadband)
+        if deadband < 0:
+            raise GwtoolError(f"deadband must be >= 0 px, got {deadband}")
+        for f in track(files, description=f"{model}: trajectories"):
+            st.add(load_trajectory(f))
+    rows = [r for m, s in stats.items() for r in s.rows(m)]
+    waits = [r for m, s in stats.items() for r in s.wait_rows(m)]
+    if as_json:
+        typer.echo(json.dumps({"deadband_px": deadband, "displacement": rows, "commands_before_move": waits,
+                               "censored": {m: s.censored for m, s in stats.items()}}))
+    else:
+        _print_table(f"Visible tip displacement per command (deadband {deadband:g} px)",
+                     ["Model", "Zone", "Cmd", "n"] + [f"{b} px" for b in DISPLACEMENT_BINS],
+                     [[r["model"], r["zone"], r["command"], str(r["n"])]
+                      + [f"{100 * r[f'p_{b}']:.1f}%" if r["n"] else "-" for b in DISPLACEMENT_BINS] for r in rows])
+        _print_table("Commands before the tip moves",
+                     ["Model", "Cmd", "moves"] + WAIT_BINS,
+                     [[r["model"], r["command"], str(r["moves"])] + [str(r[f"n_{b}"]) for b in WAIT_BINS] for r in waits])
+    if out is not None:
+        from gwtool.stats.summary import to_csv
+
+        atomic_write_text(out / "motion_displacement.csv", to_csv(rows))
+        atomic_write_text(out / "motion_commands_before_move.csv", to_csv(waits))
+        for p in plot_motion(stats, out):
+            typer.echo(f"wrote {p}", err=as_json)
+
+
+def register(app: typer.Typer, phantom_app: typer.Typer, demo_app: typer.Typer, stats_app: typer.Typer) -> None:
+    """Add the stats sub-commands to `gwtool stats`."""
+    stats_app.command("summary")(summary)
+    stats_app.command("compare")(compare)
+    stats_app.command("plot")(plot)
+    stats_app.command("motion")(motion)

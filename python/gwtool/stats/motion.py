@@ -1,0 +1,121 @@
+"""Tip motion per command (paper Figure 6c/d): visible displacement bins and commands before moving.
+
+Visible displacement: a tracker reports a new tip position only when the tip has moved more than
+`deadband` pixels from the last reported position (deadband 0 reports every change), so small
+moves accumulate until they become visible. The displacement of command t is the distance
+between the reported positions before and after it, rounded to whole pixels and binned into
+0, 1-2, 3-5, 6-10 and >10 px, per command type (F/B/R) and per zone (the tip's zone before the
+command, from the trajectory's `zone` array; "all" pools the zones, and trajectories without
+zones count only there). Commands before moving (Figure 6d): every time the reported tip moves,
+the number of commands issued since its previous move (or the episode start), this one included,
+binned 1, 2, 3, 4, 5, 6-10, >10 and attributed to the type of the command that moved it;
+commands still waiting at an episode's end are counted as `censored`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from gwtool.errors import GwtoolError
+from gwtool.stats.trajectories import COMMANDS, Trajectory
+
+DISPLACEMENT_BINS = ("0", "1-2", "3-5", "6-10", ">10")
+_DISPLACEMENT_EDGES = np.array([0.5, 2.5, 5.5, 10.5])  # on the rounded pixel distance
+WAIT_BINS = ("1", "2", "3", "4", "5", "6-10", ">10")
+_WAIT_EDGES = np.array([1.5, 2.5, 3.5, 4.5, 5.5, 10.5])
+ALL_ZONES = "all"
+
+
+def visible_displacements(tip_px: np.ndarray, deadband: float = 0.0) -> np.ndarray:
+    """Per-command displacement (pixels) of the tip as reported by a tracker with a deadband."""
+    if deadband < 0:
+        raise GwtoolError(f"deadband must be >= 0 px, got {deadband}")
+    tip = np.asarray(tip_px, dtype=float)
+    steps = np.linalg.norm(np.diff(tip, axis=0), axis=1)
+    if deadband == 0:
+        return steps
+    out = np.zeros(len(tip) - 1)
+    shown = tip[0]
+    for t in range(1, len(tip)):  # sequential by nature: each report depends on the previous one
+        d = float(np.hypot(*(tip[t] - shown)))
+        if d > deadband:
+            out[t - 1], shown = d, tip[t]
+    return out
+
+
+def displacement_bin(d_px: np.ndarray) -> np.ndarray:
+    """Bin index into DISPLACEMENT_BINS of each displacement, after rounding half up to whole pixels."""
+    return np.searchsorted(_DISPLACEMENT_EDGES, np.floor(np.asarray(d_px, dtype=float) + 0.5), side="right")
+
+
+def commands_before_move(displacement: np.ndarray, actions: np.ndarray) -> tuple[list[tuple[int, int]], int]:
+    """(action of the moving command, commands since the previous move) for every move, and the
+    number of commands at the end of the episode that never produced a move (censored)."""
+    moved = np.flatnonzero(np.floor(np.asarray(displacement) + 0.5) > 0)
+    waits, last = [], -1
+    for t in moved:
+        waits.append((int(actions[t]), int(t - last)))
+        last = t
+    return waits, int(len(actions) - 1 - last)
+
+
+@dataclass
+class MotionStats:
+    """Counts for one model: displacement[zone][command] -> counts per bin; waits[command] -> counts."""
+
+    deadband: float
+    displacement: dict[str, dict[str, np.ndarray]] = field(default_factory=dict)
+    waits: dict[str, np.ndarray] = field(default_factory=dict)
+    censored: int = 0
+    episodes: int = 0
+
+    def add(self, traj: Trajectory) -> None:
+        disp = visible_displacements(traj.tip_px, self.deadband)
+        bins = displacement_bin(disp)
+        zones = traj.zone[: len(disp)] if traj.zone is not None else None
+        for zone in [ALL_ZONES] + (sorted(set(zones.tolist())) if zones is not None else []):
+            sel = np.ones(len(disp), bool) if zone == ALL_ZONES else zones == zone
+            table = self.displacement.setdefault(zone, {c: np.zeros(len(DISPLACEMENT_BINS), np.int64)
+                                                        for c in COMMANDS})
+            for a, c in enumerate(COMMANDS):
+                table[c] += np.bincount(bins[sel & (traj.actions == a)], minlength=len(DISPLACEMENT_BINS))
+        waits, censored = commands_before_move(disp, traj.actions)
+        for c in COMMANDS:
+            self.waits.setdefault(c, np.zeros(len(WAIT_BINS), np.int64))
+        for a, k in waits:
+            self.waits[COMMANDS[a]][np.searchsorted(_WAIT_EDGES, k, side="right")] += 1
+        self.censored += censored
+        self.episodes += 1
+
+    def rows(self, model: str) -> list[dict]:
+        """Flat rows (model, zone, command, n, count and fraction per bin) for tables and CSV."""
+        out = []
+        for zone, table in self.displacement.items():
+            for c, counts in table.items():
+                n = int(counts.sum())
+                row = {"model": model, "zone": zone, "command": c, "n": n}
+                row.update({f"n_{b}": int(v) for b, v in zip(DISPLACEMENT_BINS, counts)})
+                row.update({f"p_{b}": (float(v) / n if n else float("nan")) for b, v in zip(DISPLACEMENT_BINS, counts)})
+                out.append(row)
+        return out
+
+    def wait_rows(self, model: str) -> list[dict]:
+        """Rows (model, command, moves, count per commands-before-move bin)."""
+        out = []
+        for c, counts in self.waits.items():
+            row = {"model": model, "command": c, "moves": int(counts.sum())}
+            row.update({f"n_{b}": int(v) for b, v in zip(WAIT_BINS, counts)})
+            out.append(row)
+        return out
+
+
+def motion_stats(trajectories: list[Trajectory], deadband: float = 0.0) -> MotionStats:
+    """Figure 6c/d counts pooled over the given trajectories."""
+    stats = MotionStats(deadband=float(deadband))
+    if deadband < 0:
+        raise GwtoolError(f"deadband must be >= 0 px, got {deadband}")
+    for traj in trajectories:
+        stats.add(traj)
+    return stats
