@@ -23,6 +23,7 @@ def record(
     open_browser: bool = typer.Option(False, "--open/--no-open", help="Open the page in this machine's browser."),
     operator: str = typer.Option("", help="Operator id stored in every episode file."),
     seed: Optional[int] = typer.Option(None, help="Episode k of the folder resets with seed S+k-1."),
+    max_steps: int = typer.Option(500, help="Steps after which an episode ends unfinished (paper: 500)."),
 ) -> None:
     """Serve the recorder page, record episodes until every target has its quota or the operator finishes."""
     import time
@@ -31,7 +32,7 @@ def record(
     from rich.console import Console
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
-    from gwtool.recorder.server import RecorderServer, is_loopback
+    from gwtool.recorder.server import RecorderServer, check_port, is_loopback
     from gwtool.recorder.session import EpisodeResult, RecordingSession
 
     from gwtool.errors import GwtoolError
@@ -39,9 +40,11 @@ def record(
     console = Console()
     if not is_loopback(host) and not allow_remote:
         raise GwtoolError(f"--host {host} is not a loopback address; add --allow-remote to expose the recorder")
+    check_port(host, port)
     out_dir = out if out is not None else Path("demos") / f"{Path(phantom).name}-human"
     session = RecordingSession.for_phantom(
-        phantom, _split_targets(targets), out_dir, episodes_per_target=episodes, operator=operator, seed=seed
+        phantom, _split_targets(targets), out_dir, episodes_per_target=episodes, operator=operator, seed=seed,
+        max_steps=max_steps,
     )
     if session.finished.is_set():
         console.print(f"{out_dir}: every target already has {episodes} episodes; nothing to record")

@@ -156,11 +156,7 @@ class RecorderServer(ThreadingHTTPServer):
         try:
             super().__init__((host, port), _Handler)
         except OSError as exc:
-            if exc.errno == errno.EADDRINUSE:
-                raise GwtoolError(f"port {port} on {host} is already in use; try --port {free_port(host, port)}") from None
-            if exc.errno in (errno.EADDRNOTAVAIL, errno.EAFNOSUPPORT) or isinstance(exc, socket.gaierror):
-                raise GwtoolError(f"cannot bind to address {host} ({exc.strerror or exc})") from None
-            raise
+            raise _bind_error(exc, host, port) from None
         self._thread: threading.Thread | None = None
 
     @property
@@ -181,6 +177,25 @@ class RecorderServer(ThreadingHTTPServer):
             self.shutdown()
             self._thread.join(timeout=5)
         self.server_close()
+
+
+def check_port(host: str, port: int) -> None:
+    """Fail early (before the simulator is built) when `port` on `host` cannot be bound."""
+    family = socket.AF_INET6 if ":" in host else socket.AF_INET
+    try:
+        with socket.socket(family, socket.SOCK_STREAM) as s:
+            s.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)  # as http.server does
+            s.bind((host, port))
+    except OSError as exc:
+        raise _bind_error(exc, host, port) from None
+
+
+def _bind_error(exc: OSError, host: str, port: int) -> Exception:
+    if exc.errno == errno.EADDRINUSE:
+        return GwtoolError(f"port {port} on {host} is already in use; try --port {free_port(host, port)}")
+    if exc.errno in (errno.EADDRNOTAVAIL, errno.EAFNOSUPPORT, errno.EACCES) or isinstance(exc, socket.gaierror):
+        return GwtoolError(f"cannot bind to {host} port {port} ({exc.strerror or exc})")
+    return exc
 
 
 def free_port(host: str = "127.0.0.1", near: int = 8765) -> int:
