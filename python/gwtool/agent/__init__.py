@@ -1,0 +1,17 @@
+"""Rainbow + DQfD learner: network, prioritised replay, loss and the RainbowAgent API."""
+
+from gwtool.agent.agent import RainbowAgent, bf16_supported, read_checkpoint
+from gwtool.agent.config import AgentConfig
+from gwtool.agent.network import ARCHITECTURE, RainbowNetwork
+from gwtool.agent.replay import PrioritizedReplay, ReplayBatch
+
+__all__ = [
+    "ARCHITECTURE",
+    "AgentConfig",
+    "PrioritizedReplay",
+    "RainbowAgent",
+    "RainbowNetwork",
+    "ReplayBatch",
+    "bf16_supported",
+    "read_checkpoint",
+]
