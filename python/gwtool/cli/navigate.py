@@ -1,0 +1,68 @@
+"""`gwtool navigate`: the scripted expert drives the wire to each target; writes OUT/path.png and a summary."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Optional
+
+import typer
+
+
+def navigate(
+    phantom: str = typer.Option("lad2d", help="Bundled phantom name or a folder with phantom.yaml."),
+    target: str = typer.Option("all", help="A target name, comma-separated names, or 'all'."),
+    out: Path = typer.Option(Path("out/navigate"), "-o", "--out", help="Output folder for path.png and summary.json."),
+    seed: int = typer.Option(0, help="Seed of the episodes (target k uses seed S+k)."),
+    device: Optional[Path] = typer.Option(None, help="Device preset YAML (default: the bundled default wire)."),
+) -> None:
+    """Drive the wire through the phantom with the scripted expert and picture the path it took."""
+    import json
+
+    import cv2
+    from rich.console import Console
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+    from rich.table import Table
+
+    from gwtool.env.env import GuidewireEnv, resolve_targets
+    from gwtool.env.rollout import path_picture, run_expert_episode
+    from gwtool.fileio import atomic_write_bytes, atomic_write_text
+
+    console = Console()
+    env = GuidewireEnv(phantom=phantom, stage=None, targets=target, device=device, seed=seed)
+    names = resolve_targets(env.phantom, None, target)
+    episodes = []
+    with Progress(TextColumn("navigating {task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
+                  console=console) as progress:
+        task = progress.add_task("", total=len(names))
+        for k, name in enumerate(names):
+            progress.update(task, description=name)
+            episodes.append(run_expert_episode(env, name, seed + k))
+            progress.advance(task)
+    rows = [
+        {
+            "target": ep.target, "success": ep.success, "steps": ep.steps, "terminal_reason": ep.info.get("terminal_reason", ""),
+            "operating_time_s": round(ep.operating_time_s, 3), "wall_time_s": round(ep.wall_time_s, 3),
+            "total_reward": round(ep.total_reward, 4), "max_wall_force_n": float(ep.max_wall_force),
+            "final_tip_px": [round(float(v), 2) for v in ep.tip_px[-1]],
+            "path_distance_px": round(float(ep.info.get("path_distance_px", float("nan"))), 2), "seed": ep.seed,
+        }
+        for ep in episodes
+    ]
+    img = path_picture(env, episodes)
+    ok, png = cv2.imencode(".png", cv2.cvtColor(img, cv2.COLOR_RGB2BGR))
+    atomic_write_bytes(out / "path.png", png.tobytes())
+    summary = {"phantom": str(env.phantom.id), "phantom_hash": str(env.phantom.hash), "seed": seed,
+               "reached": sum(r["success"] for r in rows), "targets": rows, "sim_errors": env.sim_errors}
+    atomic_write_text(out / "summary.json", json.dumps(summary, indent=2) + "\n")
+    table = Table(title=f"scripted navigation in {env.phantom.id}")
+    for col in ("target", "result", "steps", "operating time (s)", "max wall force (N)"):
+        table.add_column(col)
+    for r in rows:
+        table.add_row(r["target"], "reached" if r["success"] else r["terminal_reason"], str(r["steps"]),
+                      f"{r['operating_time_s']:.1f}", f"{r['max_wall_force_n']:.3f}")
+    console.print(table)
+    console.print(f"reached {summary['reached']}/{len(rows)} targets; wrote {out / 'path.png'} and {out / 'summary.json'}")
+
+
+def register(app, phantom_app=None, demo_app=None, stats_app=None) -> None:
+    app.command("navigate")(navigate)
