@@ -46,7 +46,7 @@ def encode_png(image: np.ndarray) -> bytes:
     img = np.asarray(image, dtype=np.uint8)
     if img.ndim == 3:
         img = cv2.cvtColor(img, cv2.COLOR_RGB2BGR)
-    ok, buf = cv2.imencode(".png", img, [cv2.IMWRITE_PNG_COMPRESSION, 1])
+    ok, buf = cv2.imencode(".png", img, [cv2.IMWRITE_PNG_COMPRESSION, 1, cv2.IMWRITE_PNG_STRATEGY, cv2.IMWRITE_PNG_STRATEGY_RLE])
     if not ok:
         raise RuntimeError("PNG encoding failed")
     return buf.tobytes()
@@ -84,8 +84,11 @@ class _Handler(BaseHTTPRequestHandler):
         self._json({"error": message}, status)
 
     def _body(self) -> dict[str, Any]:
-        length = int(self.headers.get("Content-Length") or 0)
-        if length > _MAX_BODY:
+        try:
+            length = int(self.headers.get("Content-Length") or 0)
+        except ValueError:
+            raise GwtoolError("bad Content-Length") from None
+        if length > _MAX_BODY or length < 0:
             raise GwtoolError("request body too large")
         raw = self.rfile.read(length) if length else b""
         if not raw.strip():
@@ -98,11 +101,16 @@ class _Handler(BaseHTTPRequestHandler):
             raise GwtoolError("request body must be a JSON object")
         return body
 
-    def _with_images(self, state: dict[str, Any]) -> dict[str, Any]:
+    def _reply_with_images(self, act) -> None:
+        """Run `act` and read state and both frames under the session lock (one consistent snapshot),
+        then encode outside it."""
         session = self.server.session
-        state["view_png"] = _data_url(encode_png(session.view_rgb()))
-        state["window_png"] = _data_url(encode_png(session.window_gray()))
-        return state
+        with session.lock:
+            state = act()
+            view, window = session.view_rgb(), session.window_gray()
+        state["view_png"] = _data_url(encode_png(view))
+        state["window_png"] = _data_url(encode_png(window))
+        self._json(state)
 
     # ---- routes ------------------------------------------------------------------------------
     def do_GET(self) -> None:
@@ -112,9 +120,10 @@ class _Handler(BaseHTTPRequestHandler):
             name, ctype = _STATIC[url.path]
             self._send(HTTPStatus.OK, static_text(name), ctype)
         elif url.path == "/api/state":
-            images = parse_qs(url.query).get("images", ["0"])[0] not in ("0", "")
-            state = session.state()
-            self._json(self._with_images(state) if images else state)
+            if parse_qs(url.query).get("images", ["0"])[0] not in ("0", ""):
+                self._reply_with_images(session.state)
+            else:
+                self._json(session.state())
         elif url.path == "/api/view.png":
             self._send(HTTPStatus.OK, encode_png(session.view_rgb()), "image/png")
         elif url.path == "/api/window.png":
@@ -125,24 +134,27 @@ class _Handler(BaseHTTPRequestHandler):
     def do_POST(self) -> None:
         url = urlsplit(self.path)
         session = self.server.session
+        try:
+            body = self._body()  # always consumed first: the connection is kept alive for the next press
+        except GwtoolError as exc:
+            self.close_connection = True
+            self._error(HTTPStatus.BAD_REQUEST, str(exc))
+            return
         routes = {
-            "/api/start": lambda body: session.start(),
-            "/api/command": lambda body: session.command(body.get("action")),
-            "/api/abort": lambda body: session.abort(),
-            "/api/finish": lambda body: session.finish(),
+            "/api/start": session.start,
+            "/api/command": lambda: session.command(body.get("action")),
+            "/api/abort": session.abort,
+            "/api/finish": session.finish,
         }
         if url.path not in routes:
             self._error(HTTPStatus.NOT_FOUND, f"no such endpoint {url.path}")
             return
         try:
-            state = routes[url.path](self._body())
+            self._reply_with_images(routes[url.path])
         except SessionStateError as exc:
             self._error(HTTPStatus.CONFLICT, str(exc))
-            return
         except GwtoolError as exc:
             self._error(HTTPStatus.BAD_REQUEST, str(exc))
-            return
-        self._json(self._with_images(state))
 
 
 class RecorderServer(ThreadingHTTPServer):

@@ -96,7 +96,7 @@ class RecordingSession:
         self.operator = operator
         self.seed = seed
         self._clock = clock
-        self._lock = threading.RLock()
+        self.lock = threading.RLock()
         self._episode: EpisodeRecord | None = None
         self._last_info: dict[str, Any] = {}
         self._last_command: str = ""
@@ -154,7 +154,7 @@ class RecordingSession:
 
     def next_target(self) -> str | None:
         """The target with the fewest completed episodes that still needs some (ties: command-line order)."""
-        with self._lock:
+        with self.lock:
             open_targets = [t for t in self.targets if self.done[t] < self.quota]
             return min(open_targets, key=lambda t: self.done[t]) if open_targets else None
 
@@ -165,7 +165,7 @@ class RecordingSession:
     # ---- operator actions --------------------------------------------------------------------
     def start(self) -> dict[str, Any]:
         """Reset the environment on the next target and begin recording an episode."""
-        with self._lock:
+        with self.lock:
             if self.finished.is_set():
                 raise SessionStateError("the recording session is finished")
             if self._episode is not None:
@@ -186,7 +186,7 @@ class RecordingSession:
     def command(self, action: Any) -> dict[str, Any]:
         """Apply one operator command in the simulator; an episode that ends is written at once."""
         a = parse_action(action)
-        with self._lock:
+        with self.lock:
             ep = self._episode
             if ep is None:
                 raise SessionStateError("no episode is running (start one first)")
@@ -205,14 +205,14 @@ class RecordingSession:
 
     def abort(self) -> dict[str, Any]:
         """End the current episode by the operator's choice; it is kept apart in aborted/."""
-        with self._lock:
+        with self.lock:
             if self._episode is not None:
                 self._write(aborted=True, terminated=False, truncated=False)
             return self.state()
 
     def finish(self) -> dict[str, Any]:
         """Stop recording: a running episode is kept as aborted, then the session ends."""
-        with self._lock:
+        with self.lock:
             if self._episode is not None:
                 self._write(aborted=True, terminated=False, truncated=False)
             self.finished.set()
@@ -266,17 +266,17 @@ class RecordingSession:
     # ---- views -------------------------------------------------------------------------------
     def view_rgb(self) -> np.ndarray:
         """The whole phantom with wire, goal, subgoals and terminal signals (H, W, 3) uint8 RGB."""
-        with self._lock:
+        with self.lock:
             return np.asarray(self.env.render(), dtype=np.uint8)
 
     def window_gray(self) -> np.ndarray:
         """The agent's 84x84 focus window (newest frame)."""
-        with self._lock:
+        with self.lock:
             return np.asarray(self.env.unwrapped.last_frame, dtype=np.uint8)
 
     def state(self) -> dict[str, Any]:
         """Everything the page shows, as JSON-ready values."""
-        with self._lock:
+        with self.lock:
             ep = self._episode
             info = self._last_info
             last = self.results[-1] if self.results else None
