@@ -1,0 +1,90 @@
+"""Robot commands per second on one core: default wire in a branching 2D lumen with contact and friction.
+
+Then the same wire at 50, 100, 200, 400 and 800 nodes (2 mm edges, the extra length inside the
+guiding catheter) and the fitted exponent k of cost ~ n^k. Targets (issue 2): >= 5,000 commands/s
+for the default wire and k <= 1.1. Last line: `commands_per_s=<default> nodes=<n> exponent=<k>`.
+Run with `nice python benchmarks/rodsim_speed.py [--commands N]`.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import time
+from pathlib import Path
+
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+
+import numpy as np  # noqa: E402
+from rodsim_branching_lumen import (CATHETER_INNER_DIAMETER_MM, DEPTH_MM, MM_PER_PX, branching_mask,  # noqa: E402
+                                    catheter_path_mm)
+
+from gwtool.rodsim import Catheter, Command, Device, Lumen2D, Wire  # noqa: E402
+
+ACTIONS = (Command(advance_mm=0.4, rotate_deg=0.0), Command(advance_mm=-0.4, rotate_deg=0.0),
+           Command(advance_mm=0.0, rotate_deg=33.0))
+
+
+def command_sequence(n: int, seed: int = 0) -> list[Command]:
+    """Random paper actions (forward-biased so the tip explores the branches), kept within 0-50 mm inserted."""
+    rng = np.random.default_rng(seed)
+    seq, inserted = [], 0.0
+    for _ in range(n):
+        a = int(rng.choice(3, p=[0.5, 0.2, 0.3]))
+        if a == 0 and inserted >= 50.0:
+            a = 1
+        if a == 1 and inserted <= 0.4:
+            a = 0
+        inserted += 0.4 if a == 0 else -0.4 if a == 1 else 0.0
+        seq.append(ACTIONS[a])
+    return seq
+
+
+def measure(dev: Device, lumen: Lumen2D, cath: Catheter, commands: list[Command], warmup: int = 100) -> tuple[float, int, float]:
+    """(commands/s, nodes, mean Newton iterations per command) over `commands` after a warm-up."""
+    wire = Wire(dev, lumen, cath, tip_offset_mm=0.0, seed=0)
+    for c in commands[:warmup]:
+        wire.step(c)
+    iters = 0
+    t0 = time.perf_counter()
+    for c in commands[warmup:]:
+        wire.step(c)
+        iters += wire.newton_iterations
+    elapsed = time.perf_counter() - t0
+    n_cmd = len(commands) - warmup
+    return n_cmd / elapsed, wire.positions.shape[0], iters / n_cmd
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--commands", type=int, default=3000, help="timed commands per configuration")
+    args = parser.parse_args()
+    mask = branching_mask()
+    lumen = Lumen2D(mask, MM_PER_PX, DEPTH_MM)
+    cath = Catheter(catheter_path_mm(2000.0), inner_diameter_mm=CATHETER_INNER_DIAMETER_MM)
+    commands = command_sequence(args.commands + 100)
+
+    dev = Device.default()
+    rate, nodes, iters = measure(dev, lumen, cath, commands)
+    print(f"default wire ({dev.name}): {nodes} nodes, {rate:.0f} commands/s, {iters:.2f} Newton iterations/command")
+
+    sizes, rates = [], []
+    for n in (50, 100, 200, 400, 800):
+        spacing = 2.0
+        scaled = Device.model_validate(dev.model_dump() | {
+            "length_mm": (n - 1) * spacing, "tip_spacing_mm": spacing, "shaft_spacing_mm": spacing,
+            "fine_length_mm": 0.0})
+        cmds = commands if n <= 200 else commands[: max(600, len(commands) * 200 // n)]
+        r, got, it = measure(scaled, lumen, cath, cmds)
+        sizes.append(got)
+        rates.append(r)
+        print(f"  {got:4d} nodes (2 mm edges): {r:8.0f} commands/s, {1e6 / r:8.1f} us/command, {it:.2f} Newton it/command")
+    k = float(np.polyfit(np.log(sizes), np.log(1.0 / np.asarray(rates)), 1)[0])
+    print(f"fitted cost ~ n^k over {sizes}: k = {k:.3f}  (targets: >= 5000 commands/s default, k <= 1.1)")
+    print(f"commands_per_s={rate:.0f} nodes={nodes} exponent={k:.3f}")
+
+
+if __name__ == "__main__":
+    main()
