@@ -113,25 +113,12 @@ def motion(
     as_json: bool = typer.Option(False, "--json", help="Print the rows as one JSON object."),
 ) -> None:
     """Figure 6c/d: visible tip displacement per command (F/B/R) per zone, and commands before moving."""
-    from rich.progress import track
-
-    from gwtool.errors import GwtoolError
     from gwtool.fileio import atomic_write_text
-    from gwtool.stats.motion import DISPLACEMENT_BINS, WAIT_BINS, MotionStats
+    from gwtool.stats.motion import DISPLACEMENT_BINS, WAIT_BINS, motion_by_model
     from gwtool.stats.plots import plot_motion
-    from gwtool.stats.runs import group_runs, load_runs
-    from gwtool.stats.trajectories import list_trajectories, load_trajectory
+    from gwtool.stats.runs import load_runs
 
-    stats: dict[str, MotionStats] = {}
-    for model, members in group_runs(load_runs(runs)).items():
-        files = [f for r in members for f in list_trajectories(r.trajectories_dir)]
-        if not files:
-            raise GwtoolError("no trajectories/episode_NNNNN.npz files", members[0].trajectories_dir)
-        st = stats[model] = MotionStats(deadband=deadband)
-        if deadband < 0:
-            raise GwtoolError(f"deadband must be >= 0 px, got {deadband}")
-        for f in track(files, description=f"{model}: trajectories"):
-            st.add(load_trajectory(f))
+    stats = motion_by_model(load_runs(runs), deadband, progress=not as_json)
     rows = [r for m, s in stats.items() for r in s.rows(m)]
     waits = [r for m, s in stats.items() for r in s.wait_rows(m)]
     if as_json:
@@ -143,7 +130,7 @@ def motion(
                      [[r["model"], r["zone"], r["command"], str(r["n"])]
                       + [f"{100 * r[f'p_{b}']:.1f}%" if r["n"] else "-" for b in DISPLACEMENT_BINS] for r in rows])
         _print_table("Commands before the tip moves",
-                     ["Model", "Cmd", "moves"] + WAIT_BINS,
+                     ["Model", "Cmd", "moves"] + list(WAIT_BINS),
                      [[r["model"], r["command"], str(r["moves"])] + [str(r[f"n_{b}"]) for b in WAIT_BINS] for r in waits])
     if out is not None:
         from gwtool.stats.summary import to_csv

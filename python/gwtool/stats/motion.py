@@ -15,11 +15,13 @@ commands still waiting at an episode's end are counted as `censored`.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any, Callable
 
 import numpy as np
 
 from gwtool.errors import GwtoolError
-from gwtool.stats.trajectories import COMMANDS, Trajectory
+from gwtool.stats.runs import Run, group_runs, run_phantom
+from gwtool.stats.trajectories import COMMANDS, Trajectory, list_trajectories, load_trajectory
 
 DISPLACEMENT_BINS = ("0", "1-2", "3-5", "6-10", ">10")
 _DISPLACEMENT_EDGES = np.array([0.5, 2.5, 5.5, 10.5])  # on the rounded pixel distance
@@ -71,10 +73,12 @@ class MotionStats:
     censored: int = 0
     episodes: int = 0
 
-    def add(self, traj: Trajectory) -> None:
+    def add(self, traj: Trajectory, zone_of: Callable[[np.ndarray], np.ndarray] | None = None) -> None:
+        """Count one trajectory; `zone_of` maps tip positions to zones when the file has no `zone`."""
         disp = visible_displacements(traj.tip_px, self.deadband)
         bins = displacement_bin(disp)
-        zones = traj.zone[: len(disp)] if traj.zone is not None else None
+        zones = traj.zone if traj.zone is not None else (zone_of(traj.tip_px) if zone_of is not None else None)
+        zones = zones[: len(disp)] if zones is not None else None
         for zone in [ALL_ZONES] + (sorted(set(zones.tolist())) if zones is not None else []):
             sel = np.ones(len(disp), bool) if zone == ALL_ZONES else zones == zone
             table = self.displacement.setdefault(zone, {c: np.zeros(len(DISPLACEMENT_BINS), np.int64)
@@ -119,3 +123,36 @@ def motion_stats(trajectories: list[Trajectory], deadband: float = 0.0) -> Motio
     for traj in trajectories:
         stats.add(traj)
     return stats
+
+
+def phantom_zone_locator(phantom: Any) -> Callable[[np.ndarray], np.ndarray] | None:
+    """Tip positions (k, 2) px -> zone names, from the phantom's target paths (gwtool.train.envs.ZoneLocator)."""
+    try:
+        from gwtool.train.envs import ZoneLocator
+
+        locate = ZoneLocator(phantom)
+    except Exception:  # noqa: BLE001 - without a locator the zones are pooled ("all")
+        return None
+    return lambda points: np.array([locate({"tip_px": p}) or "" for p in np.asarray(points, float)], dtype=str)
+
+
+def motion_by_model(runs: list[Run], deadband: float = 0.0, progress: bool = True) -> dict[str, MotionStats]:
+    """Figure 6c/d counts per model, pooling the trajectory files of its runs (seeds)."""
+    from rich.progress import track
+
+    if deadband < 0:
+        raise GwtoolError(f"deadband must be >= 0 px, got {deadband}")
+    out: dict[str, MotionStats] = {}
+    for model, members in group_runs(runs).items():
+        jobs = []
+        for run in members:
+            files = list_trajectories(run.trajectories_dir)
+            if not files:
+                raise GwtoolError("no trajectories/episode_NNNNN.npz files", run.trajectories_dir)
+            phantom, _ = run_phantom(run)
+            zone_of = phantom_zone_locator(phantom) if phantom is not None else None
+            jobs += [(f, zone_of) for f in files]
+        stats = out[model] = MotionStats(deadband=float(deadband))
+        for f, zone_of in track(jobs, description=f"{model}: trajectories", disable=not progress):
+            stats.add(load_trajectory(f), zone_of)
+    return out

@@ -16,7 +16,7 @@ import numpy as np
 
 from gwtool.fileio import atomic_write_bytes
 from gwtool.stats.motion import DISPLACEMENT_BINS, WAIT_BINS, ALL_ZONES, MotionStats
-from gwtool.stats.runs import Run, group_runs
+from gwtool.stats.runs import Run, group_runs, run_phantom
 from gwtool.stats.success import DEFAULT_WINDOW, moving_success_rate
 from gwtool.stats.trajectories import COMMANDS, Trajectory, list_trajectories, load_trajectory
 
@@ -99,16 +99,12 @@ def phase_episodes(trajectory_files: list[Path], per_phase: int = 5) -> dict[str
 
 
 def phantom_background(run: Run) -> tuple[np.ndarray | None, str]:
-    """The lumen mask of the run's phantom (named in its config) or None and the reason."""
-    if not run.phantom:
-        return None, "config names no phantom"
-    try:
-        from gwtool.phantom import Phantom
-
-        mask = np.asarray(Phantom.load(run.phantom).mask)
-    except Exception as exc:  # noqa: BLE001 - any failure means a plain background, reported to the user
-        return None, f"phantom {run.phantom!r} not available ({type(exc).__name__}: {exc})"
-    return (mask if mask.ndim == 2 else None), "" if mask.ndim == 2 else "phantom has no 2D mask"
+    """The 2D lumen mask of the run's phantom, or None and the reason (then a plain background)."""
+    phantom, note = run_phantom(run)
+    if phantom is None:
+        return None, note
+    mask = np.asarray(getattr(phantom, "mask", np.empty(0)))
+    return (mask, "") if mask.ndim == 2 else (None, "phantom has no 2D mask")
 
 
 def plot_trajectories(run: Run, out_dir: str | Path, per_phase: int = 5) -> tuple[list[Path], str]:

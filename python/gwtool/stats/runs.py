@@ -30,6 +30,7 @@ EPISODE_COLUMNS = (
 _NUMERIC = ("steps", "operating_time_s", "wall_time_s", "total_reward", "max_wall_force_n")
 _TRUE = {"1", "true", "yes", "1.0"}
 _FALSE = {"0", "false", "no", "0.0"}
+UNNAMED_MODEL = "custom"  # RunConfig's default model name: treated as "not named"
 _SEED_SUFFIX = re.compile(r"[-_.](seed|s|run|r)?\d+$", re.IGNORECASE)
 
 
@@ -162,9 +163,10 @@ def _load_config(path: Path) -> dict[str, Any]:
 
 
 def _model_name(config: dict[str, Any], run_name: str) -> str:
-    """Config `model` (or `name`/`experiment`); else the run name without a seed suffix (`P2-seed1` -> `P2`)."""
+    """Config `model` (or `name`/`experiment`) unless unset or the default "custom"; else the run name
+    without a seed suffix (`P2-seed1` -> `P2`)."""
     for key in ("model", "name", "experiment"):
-        if isinstance(config.get(key), (str, int)) and str(config[key]):
+        if isinstance(config.get(key), (str, int)) and str(config[key]) not in ("", UNNAMED_MODEL):
             return str(config[key])
     return _SEED_SUFFIX.sub("", run_name) or run_name
 
@@ -208,6 +210,18 @@ def load_runs(paths: list[str | Path]) -> list[Run]:
         if counts[r.name] > 1:
             r.name = f"{r.folder.parent.name}/{r.name}"
     return runs
+
+
+def run_phantom(run: Run) -> tuple[Any | None, str]:
+    """The phantom named by the run's config, loaded with gwtool.phantom, or None and the reason."""
+    if not run.phantom:
+        return None, "config names no phantom"
+    try:
+        from gwtool.phantom import Phantom
+
+        return Phantom.load(run.phantom), ""
+    except Exception as exc:  # noqa: BLE001 - any failure means "no phantom", reported to the user
+        return None, f"phantom {run.phantom!r} not available ({type(exc).__name__}: {exc})"
 
 
 def group_runs(runs: list[Run]) -> dict[str, list[Run]]:
