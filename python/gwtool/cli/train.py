@@ -1,0 +1,82 @@
+"""`gwtool train` and `gwtool eval`: thin wrappers over gwtool.train.loop.train and gwtool.train.evaluate."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Optional
+
+import typer
+
+from gwtool.errors import GwtoolError
+
+
+def parse_wra(text: str | None) -> list[float] | None:
+    """'0.4,0.2,0.4' -> [0.4, 0.2, 0.4] (forward, backward, rotate)."""
+    if text is None:
+        return None
+    try:
+        values = [float(v) for v in text.split(",")]
+    except ValueError:
+        values = []
+    if len(values) != 3:
+        raise GwtoolError(f"--wra wants three comma-separated probabilities F,B,R, got {text!r}")
+    return values
+
+
+def register(app: typer.Typer, phantom_app: typer.Typer | None = None, demo_app: typer.Typer | None = None,
+             stats_app: typer.Typer | None = None) -> None:
+    """Add `train` and `eval` to the top-level app."""
+
+    @app.command("train")
+    def train_cmd(
+        phantom: Optional[str] = typer.Option(None, help="Phantom name or folder (default lad2d)."),
+        stage: Optional[str] = typer.Option(None, help="proximal | medial | distal."),
+        preset: Optional[str] = typer.Option(None, help="Experiment of Table 1: P1 P2 M1 M2 M3 D1 D2."),
+        init: Optional[Path] = typer.Option(None, help="model.pt to initialise from (transfer learning)."),
+        reset_head: Optional[bool] = typer.Option(None, "--reset-head", help="Re-initialise the final layer after --init."),
+        demos: Optional[Path] = typer.Option(None, help="Folder of demonstration episodes (DQfD)."),
+        fill: Optional[str] = typer.Option(None, help="Initial replay fill: wra | policy | mixed."),
+        fill_steps: Optional[int] = typer.Option(None, help="Transitions in the initial fill (Table 1: 10000/20000)."),
+        wra: Optional[str] = typer.Option(None, help="WRA probabilities F,B,R, e.g. 0.4,0.2,0.4."),
+        episodes: Optional[int] = typer.Option(None, help="Training episodes (default 1000)."),
+        seed: Optional[int] = typer.Option(None, help="Random seed (default 0)."),
+        out: Optional[Path] = typer.Option(None, help="Run folder (default runs/<model>-seed<seed>)."),
+        resume: bool = typer.Option(False, "--resume", help="Continue the run in --out from its last checkpoint."),
+        config: Optional[Path] = typer.Option(None, help="Run config YAML (preset < YAML < options)."),
+        progress: bool = typer.Option(True, help="Show a progress bar."),
+    ) -> None:
+        """Train a Rainbow + DQfD agent on one stage (segment-wise learning, Table 1)."""
+        from gwtool.train.config import read_yaml
+        from gwtool.train.loop import train
+        from gwtool.train.presets import compose_config
+
+        options = dict(phantom=phantom, stage=stage, init=str(init) if init else None, reset_head=reset_head,
+                       demos=str(demos) if demos else None, fill_method=fill, fill_steps=fill_steps,
+                       wra=parse_wra(wra), episodes=episodes, seed=seed)
+        if resume:
+            if out is None:
+                raise GwtoolError("--resume needs --out RUN (the run folder to continue)")
+            result = train(None, out, resume=True, episodes=episodes, progress=progress)
+        else:
+            yaml_data = read_yaml(config) if config else None
+            cfg = compose_config(preset, yaml_data, config, **options)
+            out = out or Path("runs") / f"{cfg.model}-seed{cfg.seed}"
+            result = train(cfg, out, progress=progress)
+        typer.echo(result.summary())
+
+    @app.command("eval")
+    def eval_cmd(
+        model: Path = typer.Argument(..., help="model.pt of a training run."),
+        phantom: str = typer.Option("lad2d", help="Phantom name or folder."),
+        stage: str = typer.Option(..., help="proximal | medial | distal."),
+        episodes: int = typer.Option(100, help="Evaluation episodes."),
+        seed: int = typer.Option(0, help="Random seed."),
+        out: Optional[Path] = typer.Option(None, help="Output folder (default: eval-<stage> beside the model)."),
+        progress: bool = typer.Option(True, help="Show a progress bar."),
+    ) -> None:
+        """Greedy evaluation with the mean weights: writes episodes.csv and summary.json, prints a summary."""
+        from gwtool.train.evaluate import evaluate
+
+        out = out or model.parent / f"eval-{stage}"
+        summary = evaluate(model, out, phantom=phantom, stage=stage, episodes=episodes, seed=seed, progress=progress)
+        typer.echo(summary.text())

@@ -1,0 +1,111 @@
+"""The run's agent: AgentConfig from the run config, transfer from a model.pt, model.pt with run metadata."""
+
+from __future__ import annotations
+
+from dataclasses import fields
+from pathlib import Path
+from typing import Any
+
+from gwtool.errors import GwtoolError
+from gwtool.train.config import RunConfig
+
+MODEL_FORMAT = "gwtool-model"
+
+
+def resolve_agent_config(cfg: RunConfig, source: object | None = None):
+    """AgentConfig = paper defaults < planned beta schedule and run seed < the run's `agent` overrides."""
+    from pydantic import TypeAdapter, ValidationError
+
+    from gwtool.agent import AgentConfig
+
+    from gwtool.train.loop import PLANNED_STEPS_PER_EPISODE
+
+    known = {f.name for f in fields(AgentConfig)}
+    unknown = sorted(set(cfg.agent) - known)
+    if unknown:
+        raise GwtoolError(f"invalid run config: field 'agent.{unknown[0]}': unknown agent setting "
+                          f"(known: {', '.join(sorted(known))})", source)
+    planned = {"seed": cfg.seed, "beta_steps": cfg.fill.steps + PLANNED_STEPS_PER_EPISODE * cfg.episodes}
+    try:
+        return TypeAdapter(AgentConfig).validate_python({**planned, **cfg.agent})
+    except ValidationError as exc:
+        err = exc.errors()[0]
+        loc = ".".join(str(p) for p in err["loc"])
+        raise GwtoolError(f"invalid run config: field 'agent.{loc}': {err['msg']}", source) from None
+
+
+def build_agent(cfg: RunConfig):
+    """A fresh RainbowAgent with replay for the run (observations (4, 84, 84) uint8, 3 actions)."""
+    from gwtool.agent import RainbowAgent
+
+    from gwtool.train.envs import N_ACTIONS, OBS_SHAPE
+
+    return RainbowAgent(resolve_agent_config(cfg), OBS_SHAPE, N_ACTIONS, with_replay=True)
+
+
+def phantom_identity(phantom: Any, cfg: RunConfig) -> tuple[str, str]:
+    """(id, content hash) of the run's phantom; for a non-guidewire environment its env id and ''."""
+    if phantom is None:
+        return (cfg.phantom if cfg.guidewire else cfg.env_id), ""
+    return str(getattr(phantom, "id", cfg.phantom)), str(getattr(phantom, "hash", ""))
+
+
+def check_phantom(meta: dict[str, Any], phantom_id: str, phantom_hash: str, path: object) -> None:
+    """A model trained on another phantom (or another version of it) cannot be transferred or evaluated here."""
+    saved = meta.get("phantom")
+    if saved is None:
+        raise GwtoolError("model has no phantom metadata (not written by gwtool train)", path)
+    if saved != phantom_id:
+        raise GwtoolError(f"model was trained on phantom {saved!r}, not {phantom_id!r}", path)
+    saved_hash = meta.get("phantom_hash", "")
+    if saved_hash and phantom_hash and saved_hash != phantom_hash:
+        raise GwtoolError(f"model was trained on another version of phantom {phantom_id!r} (hash {saved_hash[:12]} "
+                          f"!= {phantom_hash[:12]})", path)
+
+
+def load_pretrained(agent: Any, path: str | Path, phantom_id: str, phantom_hash: str, reset_head: bool = False) -> dict:
+    """Transfer learning: the networks of `path` (same architecture, observation spec, phantom); optionally WI."""
+    from gwtool.agent import read_checkpoint
+
+    meta = read_checkpoint(path)["meta"]
+    agent.check_compatible(meta, path)
+    check_phantom(meta, phantom_id, phantom_hash, path)
+    agent.load_weights(path)
+    if reset_head:
+        agent.reset_head()
+    return meta
+
+
+def model_metadata(cfg: RunConfig, phantom_id: str, phantom_hash: str, episodes: int) -> dict[str, Any]:
+    """Run metadata stored in model.pt beside the agent's own (architecture, observation spec, version)."""
+    return {
+        "model_format": MODEL_FORMAT,
+        "model": cfg.model,
+        "preset": cfg.preset,
+        "stage": cfg.stage,
+        "targets": cfg.targets,
+        "phantom": phantom_id,
+        "phantom_hash": phantom_hash,
+        "env_id": cfg.env_id,
+        "seed": cfg.seed,
+        "episodes_trained": int(episodes),
+        "init": cfg.init,
+        "reset_head": cfg.reset_head,
+    }
+
+
+def save_model(agent: Any, path: Path, cfg: RunConfig, phantom_id: str, phantom_hash: str, episodes: int) -> Path:
+    """model.pt: the agent's networks and optimiser (no replay) with run metadata, written atomically."""
+    return agent.save(path, extra=model_metadata(cfg, phantom_id, phantom_hash, episodes))
+
+
+def load_model(path: str | Path, phantom_id: str | None = None, phantom_hash: str = ""):
+    """A trained agent (no replay) from model.pt, checked against the observation spec and phantom."""
+    from gwtool.agent import RainbowAgent, read_checkpoint
+
+    from gwtool.train.envs import N_ACTIONS, OBS_SHAPE
+
+    meta = read_checkpoint(path)["meta"]
+    if phantom_id is not None:
+        check_phantom(meta, phantom_id, phantom_hash, path)
+    return RainbowAgent.load(path, obs_shape=OBS_SHAPE, n_actions=N_ACTIONS, with_replay=False), meta

@@ -1,0 +1,102 @@
+"""The environment of a run (GuidewireEnv or any Gymnasium env with the same spaces) and tip zones.
+
+Every episode resets the environment with a seed derived from (run seed, phase, episode index), so an
+episode's randomness (goal, initial random motion) depends on nothing else: runs are reproducible and
+a resumed run needs no stored environment RNG.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from gwtool.errors import GwtoolError
+from gwtool.train.config import RunConfig
+
+ZONE_ORDER = ("proximal", "medial", "distal")
+OBS_SHAPE = (4, 84, 84)
+N_ACTIONS = 3
+_PHASES = {"fill": 1, "train": 2, "eval": 3}
+
+
+def episode_seed(run_seed: int, phase: str, index: int) -> int:
+    """Seed of one episode's reset: a hash of the run seed, the phase and the episode index."""
+    return int(np.random.SeedSequence([int(run_seed) & 0xFFFFFFFF, _PHASES[phase], int(index)]).generate_state(1)[0])
+
+
+def make_env(cfg: RunConfig, stage: str | None = None) -> Any:
+    """Build the run's environment: GuidewireEnv gets phantom, stage, targets and EnvConfig overrides;
+    another env_id ("module:Class" or a registered Gymnasium id) gets `cfg.env` as keyword arguments."""
+    import gymnasium as gym
+
+    if cfg.guidewire:
+        import gwtool.env  # noqa: F401  (registers gwtool/Guidewire-v0)
+
+        kwargs: dict[str, Any] = dict(phantom=cfg.phantom, stage=stage or cfg.stage, targets=cfg.targets,
+                                      max_steps=cfg.max_steps, seed=cfg.seed, config=dict(cfg.env) or None)
+    else:
+        kwargs = dict(cfg.env)
+    try:
+        if ":" in cfg.env_id:
+            import importlib
+
+            module, _, name = cfg.env_id.partition(":")
+            env = getattr(importlib.import_module(module), name)(**kwargs)
+        else:
+            env = gym.make(cfg.env_id, **kwargs)
+    except (gym.error.Error, ImportError, AttributeError, TypeError) as exc:
+        raise GwtoolError(f"cannot make environment {cfg.env_id!r}: {exc}") from None
+    check_spaces(env, cfg.env_id)
+    return env
+
+
+def check_spaces(env: Any, name: str) -> None:
+    """The agent expects (4, 84, 84) uint8 observations and Discrete(3) actions."""
+    obs, act = env.observation_space, env.action_space
+    if tuple(obs.shape) != OBS_SHAPE or obs.dtype != np.uint8 or getattr(act, "n", None) != N_ACTIONS:
+        raise GwtoolError(f"environment {name!r} has observations {obs} and actions {act}; need uint8 {OBS_SHAPE}, Discrete(3)")
+
+
+class ZoneLocator:
+    """Zone (proximal/medial/distal) of the tip, for the mixed fill of Table 1 (M3, D1, D2).
+
+    Uses info["zone"] when the environment reports it; otherwise the nearest centreline: the zones'
+    target paths from the entry overlap along the main vessel, so the tip belongs to the most proximal
+    zone whose paths pass as close to it as the closest path does (within `tol_px`).
+    """
+
+    def __init__(self, phantom: Any | None = None, tol_px: float = 2.0) -> None:
+        from scipy.spatial import cKDTree
+
+        self.tol_px = tol_px
+        self._trees: list[tuple[str, Any]] = []
+        if phantom is not None:
+            by_zone: dict[str, list[np.ndarray]] = {}
+            for target in phantom.targets.values():
+                by_zone.setdefault(str(target.zone), []).append(_densify(np.asarray(target.path_px, float)))
+            order = sorted(by_zone, key=lambda z: ZONE_ORDER.index(z) if z in ZONE_ORDER else len(ZONE_ORDER))
+            self._trees = [(z, cKDTree(np.concatenate(by_zone[z]))) for z in order]
+
+    def __call__(self, info: dict[str, Any]) -> str | None:
+        if "zone" in info:
+            return str(info["zone"])
+        if not self._trees or "tip_px" not in info:
+            return None
+        tip = np.asarray(info["tip_px"], float)[:2]
+        dists = [tree.query(tip)[0] for _, tree in self._trees]
+        best = min(dists)
+        for (zone, _), d in zip(self._trees, dists):
+            if d <= best + self.tol_px:
+                return zone
+        return None
+
+
+def _densify(path: np.ndarray, step_px: float = 1.0) -> np.ndarray:
+    """Resample a polyline so consecutive points are at most `step_px` apart."""
+    if len(path) < 2:
+        return path
+    seg = np.linalg.norm(np.diff(path, axis=0), axis=1)
+    s = np.concatenate([[0.0], np.cumsum(seg)])
+    t = np.linspace(0.0, s[-1], max(2, int(np.ceil(s[-1] / step_px)) + 1))
+    return np.stack([np.interp(t, s, path[:, 0]), np.interp(t, s, path[:, 1])], axis=1)

@@ -1,0 +1,111 @@
+"""Greedy evaluation of a trained model with the mean weights (no noise): episodes.csv + summary.json."""
+
+from __future__ import annotations
+
+import json
+import time
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from gwtool.fileio import atomic_write_text
+from gwtool.train.config import RunConfig
+from gwtool.train.envs import episode_seed, make_env
+from gwtool.train.run import EpisodeLog, EpisodeRecorder
+
+
+@dataclass
+class EvalSummary:
+    """Success rate, steps and operating time (mean and sd) over the evaluation episodes, per target too."""
+
+    model: str
+    phantom: str
+    stage: str
+    episodes: int
+    success_rate: float
+    steps_mean: float
+    steps_sd: float
+    operating_time_mean_s: float
+    operating_time_sd_s: float
+    per_target_success: dict[str, float]
+
+    def text(self) -> str:
+        targets = ", ".join(f"{k} {v:.0%}" for k, v in self.per_target_success.items())
+        return (f"{self.episodes} episodes on {self.phantom}/{self.stage}: success {self.success_rate:.1%} ({targets}); "
+                f"steps {self.steps_mean:.1f} +- {self.steps_sd:.1f}; operating time "
+                f"{self.operating_time_mean_s:.2f} +- {self.operating_time_sd_s:.2f} s")
+
+
+def summarise(rows: list[dict[str, Any]], model: str, phantom: str, stage: str) -> EvalSummary:
+    """Table-2 style figures of a list of episode rows."""
+    steps = np.array([r["steps"] for r in rows], float)
+    op = np.array([r["operating_time_s"] for r in rows], float)
+    success = np.array([bool(r["success"]) for r in rows])
+    targets = np.array([str(r["target"]) for r in rows])
+    per_target = {t: float(success[targets == t].mean()) for t in dict.fromkeys(targets.tolist())}
+    sd = (lambda a: float(a.std(ddof=1)) if len(a) > 1 else 0.0)
+    return EvalSummary(model, phantom, stage, len(rows), float(success.mean()), float(steps.mean()), sd(steps),
+                       float(op.mean()), sd(op), per_target)
+
+
+def evaluate(model: str | Path, out: str | Path, phantom: str = "lad2d", stage: str = "proximal",
+             episodes: int = 100, seed: int = 0, targets: list[str] | None = None,
+             env_id: str = "gwtool/Guidewire-v0", env: dict[str, Any] | None = None, max_steps: int = 500,
+             progress: bool = True) -> EvalSummary:
+    """Run `episodes` greedy episodes of model.pt on a stage and write OUT/episodes.csv and OUT/summary.json."""
+    import torch
+
+    from gwtool.train.agent_io import load_model, phantom_identity
+
+    torch.set_num_threads(1)
+    cfg = RunConfig(phantom=phantom, stage=stage, targets=targets, seed=seed, env_id=env_id, env=env or {},
+                    max_steps=max_steps)
+    environment = make_env(cfg)
+    ph_id, ph_hash = phantom_identity(getattr(environment.unwrapped, "phantom", None), cfg)
+    agent, meta = load_model(model, ph_id, ph_hash)
+    out = Path(out)
+    log = EpisodeLog(out / "episodes.csv")
+    rows = []
+    with _bar(progress, episodes) as advance:
+        for number in range(1, episodes + 1):
+            t0 = time.perf_counter()
+            obs, info = environment.reset(seed=episode_seed(seed, "eval", number))
+            rec = EpisodeRecorder(info)
+            terminated = truncated = False
+            while not (terminated or truncated):
+                action = agent.act_greedy(obs)
+                obs, reward, terminated, truncated, info = environment.step(action)
+                truncated = truncated or len(rec.actions) + 1 >= max_steps
+                rec.step(action, reward, bool(truncated and not terminated), info)
+            rows.append(rec.row(number, time.perf_counter() - t0))
+            rec.save_trajectory(out / "trajectories", number)
+            advance()
+    environment.close()
+    log.rows = rows
+    log.flush()
+    summary = summarise(rows, str(meta.get("model", Path(model).stem)), ph_id, stage)
+    atomic_write_text(out / "summary.json", json.dumps({**asdict(summary), "model_path": str(model)}, indent=2))
+    return summary
+
+
+class _bar:
+    """A rich progress bar over evaluation episodes; a no-op when disabled."""
+
+    def __init__(self, enabled: bool, total: int) -> None:
+        self.enabled, self.total, self._p = enabled, total, None
+
+    def __enter__(self):
+        if not self.enabled:
+            return lambda: None
+        from rich.progress import Progress
+
+        self._p = Progress()
+        self._p.__enter__()
+        task = self._p.add_task("eval", total=self.total)
+        return lambda: self._p.update(task, advance=1)
+
+    def __exit__(self, *exc: Any) -> None:
+        if self._p is not None:
+            self._p.__exit__(*exc)

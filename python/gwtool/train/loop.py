@@ -1,0 +1,424 @@
+"""The training loop of one stage: demonstrations, DQfD pre-training, initial fill, then episodes.
+
+Order (paper "Training", Table 1): demonstrations go into permanent replay slots and the network is
+pre-trained on them alone (DQfD, 1,000 updates); the replay is then filled by WRA / the transferred
+policy with no updates; then each episode acts with the noisy network and updates every 4 steps.
+
+Ctrl-C (SIGINT) finishes the environment step in progress, stores it as truncated, saves a
+checkpoint and model.pt and returns; a second Ctrl-C aborts at once (the last checkpoint stays
+intact: every file is written atomically). An interrupted episode is not logged; `--resume` starts
+that episode number afresh. What a resume restores exactly (checkpoints/last.pt):
+  network, target network, optimiser state, noise buffers and the agent's noise generator;
+  the whole replay incl. demonstrations, priorities, sum trees, n-step queue and sampling RNG
+  (beta anneals with the replay's count of agent transitions, so the beta schedule continues);
+  the counters (phase, demo transitions, pre-training updates, fill steps/episodes, episode,
+  training steps, updates); the WRA generator, torch's global RNG, the logging step; episodes.csv
+  is cut back to the checkpoint's episode count. The environment needs no stored RNG: each episode
+  resets it with a seed derived from (seed, phase, episode index) (gwtool.train.envs.episode_seed).
+"""
+
+from __future__ import annotations
+
+import signal
+import time
+from collections import deque
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any, Callable
+
+import numpy as np
+
+from gwtool.errors import GwtoolError
+from gwtool.train.config import RunConfig, dump_config
+from gwtool.train.envs import ZoneLocator, episode_seed, make_env
+from gwtool.train.fill import ZoneMixedActor, fill_actor
+from gwtool.train.run import EpisodeLog, EpisodeRecorder, RunFolder
+from gwtool.fileio import atomic_write_text
+
+CHECKPOINT_FORMAT = "gwtool-train-state"
+CHECKPOINT_VERSION = 1
+SUCCESS_WINDOW = 100  # moving success rate over the last 100 episodes (Table 2's thresholds)
+PLANNED_STEPS_PER_EPISODE = 150  # beta anneals over episodes x this (paper P2: ~165 early, ~63 late)
+LOG_EVERY = 100  # updates between TensorBoard loss scalars (means over the window)
+
+
+class _Interrupted(Exception):
+    """Raised inside the loop after a Ctrl-C once the state is consistent."""
+
+
+@dataclass
+class Counters:
+    """Progress of a run, saved in every checkpoint."""
+
+    phase: str = "demos"  # demos -> pretrain -> fill -> train -> done
+    demo_episodes: int = 0
+    demo_transitions: int = 0
+    pretrain_updates: int = 0
+    fill_steps: int = 0
+    fill_episodes: int = 0
+    fill_policy_steps: int = 0
+    fill_wra_steps: int = 0
+    episode: int = 0  # completed training episodes (episodes.csv rows)
+    train_steps: int = 0  # environment steps after the fill (updates every update_every of them)
+    updates: int = 0  # gradient updates after the fill
+    interrupted_episodes: int = 0
+    log_step: int = 0
+
+
+@dataclass
+class TrainResult:
+    """What a call to `train` did."""
+
+    folder: Path
+    counters: Counters
+    interrupted: bool
+    success_rate: float
+    wall_s: float
+    rows: list[dict[str, Any]] = field(default_factory=list)
+
+    def summary(self) -> str:
+        c = self.counters
+        state = "interrupted (resume with --resume)" if self.interrupted else "finished"
+        return (f"{state}: {c.episode} episodes, {c.train_steps} steps, {c.updates} updates, success rate "
+                f"(last {SUCCESS_WINDOW}) {self.success_rate:.1%}, {self.wall_s / 60:.1f} min -> {self.folder}")
+
+
+class Trainer:
+    """One run: environment, agent, run folder, counters; `run()` executes the remaining phases."""
+
+    def __init__(self, cfg: RunConfig, folder: RunFolder, resume: bool = False, progress: bool = True) -> None:
+        import torch
+
+        from gwtool.train.agent_io import build_agent, load_pretrained, phantom_identity
+
+        torch.set_num_threads(cfg.threads)
+        torch.manual_seed(cfg.seed)
+        self.cfg, self.folder, self.show_progress = cfg, folder, progress
+        self.env = make_env(cfg)
+        base = self.env.unwrapped
+        self.phantom = getattr(base, "phantom", None)
+        self.phantom_id, self.phantom_hash = phantom_identity(self.phantom, cfg)
+        self.zone_of = ZoneLocator(self.phantom)
+        self.agent = build_agent(cfg)
+        self.rng = np.random.default_rng(np.random.SeedSequence([cfg.seed & 0xFFFFFFFF, 7]))
+        self.counters = Counters()
+        self._stop = False
+        self._window: deque[bool] = deque(maxlen=SUCCESS_WINDOW)
+        self._stats: dict[str, list[float]] = {}
+        self.writer = None
+        if resume:
+            self._load_checkpoint()
+            self.log = EpisodeLog.read(folder.episodes, self.counters.episode)
+            self._window.extend(bool(int(r["success"])) for r in self.log.rows[-SUCCESS_WINDOW:])
+        else:
+            self.log = EpisodeLog(folder.episodes)
+            if cfg.init:
+                load_pretrained(self.agent, cfg.init, self.phantom_id, self.phantom_hash, reset_head=cfg.reset_head)
+
+    # ------------------------------------------------------------------ phases
+    def run(self) -> TrainResult:
+        """Run the remaining phases; Ctrl-C saves and returns with `interrupted=True`."""
+        from torch.utils.tensorboard import SummaryWriter
+
+        t0 = time.perf_counter()
+        self.writer = SummaryWriter(str(self.folder.tb), purge_step=self.counters.log_step or None)
+        previous = _install_sigint(self._on_sigint)
+        interrupted = False
+        try:
+            with _Progress(self.show_progress) as bar:
+                self.bar = bar
+                if self.counters.phase == "demos":
+                    self._load_demos()
+                    self.counters.phase = "pretrain"
+                if self.counters.phase == "pretrain":
+                    self._pretrain()
+                    self.counters.phase = "fill"
+                if self.counters.phase == "fill":
+                    self._fill()
+                    self.counters.phase = "train"
+                    self._save_checkpoint()
+                if self.counters.phase == "train":
+                    self._train()
+                    self.counters.phase = "done"
+            self._save_checkpoint()
+            self._save_model()
+        except _Interrupted:
+            interrupted = True
+            self._save_checkpoint()
+            self._save_model()
+        finally:
+            _restore_sigint(previous)
+            self.writer.close()
+            self.env.close()
+        rate = float(np.mean(self._window)) if self._window else 0.0
+        return TrainResult(self.folder.path, self.counters, interrupted, rate, time.perf_counter() - t0, self.log.rows)
+
+    def _on_sigint(self, signum: int, frame: Any) -> None:
+        if self._stop:
+            raise KeyboardInterrupt
+        self._stop = True
+
+    def _check_stop(self) -> None:
+        if self._stop:
+            raise _Interrupted
+
+    def _load_demos(self) -> None:
+        """Demonstrations into permanent replay slots (DQfD); they must come from the run's phantom."""
+        if not self.cfg.demos:
+            return
+        from gwtool.demo.format import episode_paths, load_episode
+
+        paths = episode_paths(self.cfg.demos)
+        if not paths:
+            raise GwtoolError("no demonstration episodes (episode_*.npz) in folder", self.cfg.demos)
+        for path in paths:
+            ep = load_episode(path)
+            if self.cfg.guidewire and ep.phantom and ep.phantom != self.phantom_id:
+                raise GwtoolError(f"demonstration recorded on phantom {ep.phantom!r}, this run uses {self.phantom_id!r}",
+                                  path)
+            if self.cfg.guidewire and ep.phantom_hash and self.phantom_hash and ep.phantom_hash != self.phantom_hash:
+                raise GwtoolError("demonstration recorded on another version of the phantom (hash differs)", path)
+            n = self.agent.replay.add_demo_episode(ep.frames, ep.actions, ep.rewards, ep.terminated, ep.truncated)
+            self.counters.demo_episodes += 1
+            self.counters.demo_transitions += n
+
+    def _pretrain(self) -> None:
+        """DQfD pre-training on demonstrations alone (no environment steps)."""
+        if not self.counters.demo_transitions:
+            return
+        total = self.agent.config.pretrain_steps
+        task = self.bar.add("pretrain", total, self.counters.pretrain_updates)
+        while self.counters.pretrain_updates < total:
+            self._check_stop()
+            stats = self.agent.update(demo_only=True)
+            self.counters.pretrain_updates += 1
+            self._record("pretrain", stats)
+            self.bar.advance(task, 1)
+
+    def _fill(self) -> None:
+        """Initial replay fill of exactly fill.steps transitions; the last fill episode is cut (truncated)."""
+        total = self.cfg.fill.steps
+        policy = self._act if self.cfg.fill.method != "wra" else None
+        actor = fill_actor(self.cfg.fill, policy, self.rng, self.zone_of)
+        task = self.bar.add("fill", total, self.counters.fill_steps)
+        while self.counters.fill_steps < total:
+            self._check_stop()
+            self.counters.fill_episodes += 1
+            if policy is not None:
+                self.agent.resample_noise()  # no updates in the fill: vary the policy's noise per episode
+
+            def after_step() -> None:
+                self.counters.fill_steps += 1
+                self.bar.advance(task, 1)
+
+            rec, interrupted = self._episode("fill", self.counters.fill_episodes, actor, after_step,
+                                             limit=total - self.counters.fill_steps)
+            if isinstance(actor, ZoneMixedActor):
+                self.counters.fill_policy_steps += actor.counts["policy"]
+                self.counters.fill_wra_steps += actor.counts["wra"]
+                actor.counts = {"policy": 0, "wra": 0}
+            elif policy is not None:
+                self.counters.fill_policy_steps += len(rec.actions)
+            else:
+                self.counters.fill_wra_steps += len(rec.actions)
+            if interrupted:
+                raise _Interrupted
+
+    def _train(self) -> None:
+        """Training episodes: noisy acting, an update every update_every steps, a row per episode."""
+        cfg = self.cfg
+        every = self.agent.config.update_every
+        task = self.bar.add("train", cfg.episodes, self.counters.episode)
+
+        def after_step() -> None:
+            self.counters.train_steps += 1
+            if self.counters.train_steps % every == 0:
+                self._record("train", self.agent.update())
+                self.counters.updates += 1
+
+        while self.counters.episode < cfg.episodes:
+            self._check_stop()
+            t0 = time.perf_counter()
+            u0 = self.counters.updates
+            number = self.counters.episode + 1
+            rec, interrupted = self._episode("train", number, self._act, after_step)
+            if interrupted:
+                self.counters.interrupted_episodes += 1
+                raise _Interrupted
+            wall = time.perf_counter() - t0
+            self.counters.episode = number
+            row = rec.row(number, wall)
+            self.log.append(row)
+            self._window.append(row["success"])
+            if number % cfg.trajectory_every == 0 or number == 1:
+                rec.save_trajectory(self.folder.trajectories, number)
+            ups = (self.counters.updates - u0) / max(wall, 1e-9)
+            self._log_episode(row, ups)
+            self.bar.advance(task, 1, success=f"{np.mean(self._window):.0%}", steps=row["steps"], ups=f"{ups:.1f}")
+            if number % cfg.checkpoint_every == 0 and number < cfg.episodes:
+                self._save_checkpoint()
+            self._check_stop()
+
+    def _act(self, obs: np.ndarray, info: dict[str, Any]) -> int:
+        return int(self.agent.act(obs))
+
+    def _episode(self, phase: str, number: int, actor: Callable[[np.ndarray, dict], int],
+                 after_step: Callable[[], None], limit: int | None = None) -> tuple[EpisodeRecorder, bool]:
+        """One episode into the replay; `after_step` runs after each stored step; `limit` cuts it (fill budget).
+
+        Returns the episode's record and whether a Ctrl-C cut it short.
+        """
+        replay = self.agent.replay
+        obs, info = self.env.reset(seed=episode_seed(self.cfg.seed, phase, number))
+        replay.start_episode(obs[-1])
+        rec = EpisodeRecorder(info)
+        while True:
+            action = actor(obs, info)
+            obs, reward, terminated, truncated, info = self.env.step(action)
+            steps = len(rec.actions) + 1
+            terminated = bool(terminated)
+            truncated = bool(truncated) or (steps >= self.cfg.max_steps and not terminated)
+            ended = terminated or truncated
+            cut = limit is not None and steps >= limit and not ended
+            interrupted = self._stop and not ended and not cut
+            replay.add(action, float(reward), obs[-1], terminated, truncated or cut or interrupted)
+            rec.step(action, reward, truncated, info)
+            after_step()
+            if ended or cut or interrupted:
+                return rec, interrupted
+
+    # ------------------------------------------------------------------ logging
+    def _record(self, phase: str, stats: dict[str, float]) -> None:
+        for key, value in stats.items():
+            self._stats.setdefault(key, []).append(float(value))
+        if len(next(iter(self._stats.values()), [])) >= LOG_EVERY:
+            self._flush_stats(phase)
+
+    def _flush_stats(self, phase: str) -> None:
+        self.counters.log_step += 1
+        step = self.counters.log_step
+        for key, values in self._stats.items():
+            self.writer.add_scalar(f"{phase}/{key}", float(np.mean(values)), step)
+        for name, scale in self.agent.noise_scales().items():
+            self.writer.add_scalar(name, scale, step)
+        self._stats = {}
+
+    def _log_episode(self, row: dict[str, Any], updates_per_s: float) -> None:
+        n = row["episode"]
+        self.writer.add_scalar("episode/success_rate", float(np.mean(self._window)), n)
+        self.writer.add_scalar("episode/steps", row["steps"], n)
+        self.writer.add_scalar("episode/total_reward", row["total_reward"], n)
+        self.writer.add_scalar("episode/updates_per_s", updates_per_s, n)
+
+    # ------------------------------------------------------------------ persistence
+    def _save_checkpoint(self) -> None:
+        import torch
+
+        from gwtool.fileio import atomic_open
+
+        state = {
+            "format": CHECKPOINT_FORMAT,
+            "format_version": CHECKPOINT_VERSION,
+            "config": self.cfg.to_dict(),
+            "counters": asdict(self.counters),
+            "agent": self.agent.state_dict(include_replay=True),
+            "wra_rng": self.rng.bit_generator.state,
+            "torch_rng": torch.get_rng_state(),
+            "pending_stats": self._stats,
+        }
+        with atomic_open(self.folder.checkpoint, "wb") as fh:
+            torch.save(state, fh)
+
+    def _load_checkpoint(self) -> None:
+        import torch
+
+        path = self.folder.checkpoint
+        try:
+            state = torch.load(path, map_location="cpu", weights_only=False)
+        except Exception as exc:  # a truncated or foreign file
+            raise GwtoolError(f"unreadable checkpoint ({type(exc).__name__})", path) from None
+        if not isinstance(state, dict) or state.get("format") != CHECKPOINT_FORMAT:
+            raise GwtoolError("not a gwtool training checkpoint", path)
+        if state.get("format_version") != CHECKPOINT_VERSION:
+            raise GwtoolError(f"checkpoint format version {state.get('format_version')} is not supported", path)
+        try:
+            self.agent.load_state_dict(state["agent"], path)
+        except GwtoolError as exc:
+            raise GwtoolError(str(exc), path) from None
+        self.counters = Counters(**state["counters"])
+        self.rng.bit_generator.state = state["wra_rng"]
+        torch.set_rng_state(state["torch_rng"])
+        self._stats = state.get("pending_stats", {})
+
+    def _save_model(self) -> None:
+        from gwtool.train.agent_io import save_model
+
+        save_model(self.agent, self.folder.model, self.cfg, self.phantom_id, self.phantom_hash,
+                   episodes=self.counters.episode)
+
+
+def train(cfg: RunConfig | None, out: str | Path, resume: bool = False, episodes: int | None = None,
+          progress: bool = True) -> TrainResult:
+    """Train one run into folder `out` (new, or continued with `resume`; `episodes` may extend a resumed run)."""
+    folder = RunFolder(Path(out))
+    if resume:
+        cfg = folder.resume_config()
+        if episodes is not None and episodes != cfg.episodes:
+            cfg = cfg.model_copy(update={"episodes": episodes})
+        trainer = Trainer(cfg, folder, resume=True, progress=progress)
+        atomic_write_text(folder.config, dump_config(cfg))
+    else:
+        if cfg is None:
+            raise GwtoolError("train() needs a config for a new run")
+        from gwtool.train.agent_io import resolve_agent_config
+
+        cfg = cfg.model_copy(update={"agent": resolve_agent_config(cfg).to_dict()})
+        folder.check_new()
+        trainer = Trainer(cfg, folder, progress=progress)  # validates env, agent, --init before writing anything
+        folder.start_new(cfg)
+    return trainer.run()
+
+
+def _install_sigint(handler: Callable) -> Any:
+    try:
+        return signal.signal(signal.SIGINT, handler)
+    except ValueError:  # not the main thread: Ctrl-C arrives as KeyboardInterrupt instead
+        return None
+
+
+def _restore_sigint(previous: Any) -> None:
+    if previous is not None:
+        signal.signal(signal.SIGINT, previous)
+
+
+class _Progress:
+    """A rich progress bar with episode, success rate, steps and updates/s; silent when disabled."""
+
+    def __init__(self, enabled: bool) -> None:
+        self.enabled = enabled
+        self._progress = None
+
+    def __enter__(self) -> "_Progress":
+        if self.enabled:
+            from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+            self._progress = Progress(
+                TextColumn("{task.description:>8}"), BarColumn(), MofNCompleteColumn(),
+                TextColumn("success {task.fields[success]}  steps {task.fields[steps]}  updates/s {task.fields[ups]}"),
+                TimeElapsedColumn(),
+            )
+            self._progress.__enter__()
+        return self
+
+    def __exit__(self, *exc: Any) -> None:
+        if self._progress is not None:
+            self._progress.__exit__(*exc)
+
+    def add(self, name: str, total: int, completed: int) -> Any:
+        if self._progress is None:
+            return None
+        return self._progress.add_task(name, total=total, completed=completed, success="-", steps="-", ups="-")
+
+    def advance(self, task: Any, n: int, **fields: Any) -> None:
+        if self._progress is not None and task is not None:
+            self._progress.update(task, advance=n, **fields)

@@ -1,0 +1,279 @@
+"""The training loop end to end on the learner's toy env: fill and replay composition, demonstrations,
+mixed fill by zone, determinism, Ctrl-C + resume, evaluation, checkpoint errors through the CLI."""
+
+from __future__ import annotations
+
+import csv
+import os
+import signal
+from dataclasses import asdict
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import torch
+
+from gwtool.agent.toy import ToyGoalSideEnv
+from gwtool.errors import GwtoolError
+from gwtool.train.loop import Trainer, train
+from gwtool.train.presets import compose_config
+from gwtool.train.run import EPISODE_COLUMNS, RunFolder
+
+torch.set_num_threads(1)
+TOY = "gwtool.agent.toy:ToyGoalSideEnv"
+SMALL_AGENT = {"buffer_size": 2000, "hidden": 32, "precision": "fp32", "batch_size": 16, "pretrain_steps": 20}
+
+
+def tiny(**over):
+    base = {"env_id": TOY, "episodes": 8, "max_steps": 20, "fill": {"steps": 60}, "agent": dict(SMALL_AGENT),
+            "checkpoint_every": 1000, "trajectory_every": 1}
+    return compose_config(over.pop("preset", None), {**base, **over.pop("yaml", {})}, **over)
+
+
+def rows(path):
+    with open(path, newline="") as fh:
+        return list(csv.DictReader(fh))
+
+
+class ZoneToy(ToyGoalSideEnv):
+    """Toy env that reports a zone (cells < 3 'proximal', else 'medial') and a tip position, and records
+    the zone of every state an action was taken from."""
+
+    zones_seen: list[str] = []
+
+    def _info(self, info):
+        info = dict(info)
+        info["zone"] = "proximal" if self.pos < 3 else "medial"
+        info["tip_px"] = np.array([12.0 + self.pos * self._cell_px, 42.0])
+        self._last_zone = info["zone"]
+        return info
+
+    def reset(self, *, seed=None, options=None):
+        obs, info = super().reset(seed=seed, options=options)
+        return obs, self._info(info)
+
+    def step(self, action):
+        ZoneToy.zones_seen.append(self._last_zone)
+        obs, r, term, trunc, info = super().step(action)
+        return obs, r, term, trunc, self._info(info)
+
+
+class InterruptingToy(ToyGoalSideEnv):
+    """Sends the process a real SIGINT (Ctrl-C) at its `at`-th step."""
+
+    at = 10**9
+    count = 0
+
+    def step(self, action):
+        InterruptingToy.count += 1
+        if InterruptingToy.count == InterruptingToy.at:
+            os.kill(os.getpid(), signal.SIGINT)
+        return super().step(action)
+
+
+for _id, _cls in (("gwtool-test/ZoneToy-v0", ZoneToy), ("gwtool-test/InterruptingToy-v0", InterruptingToy)):
+    if _id not in gym.registry:
+        gym.register(_id, entry_point=_cls)
+
+
+def test_tiny_run_end_to_end(tmp_path):
+    cfg = tiny()
+    trainer = Trainer(cfg.model_copy(update={"agent": {**SMALL_AGENT, "seed": 0}}), RunFolder(tmp_path / "r"),
+                      progress=False)
+    RunFolder(tmp_path / "r").start_new(cfg)
+    result = trainer.run()
+    c = result.counters
+    assert not result.interrupted and c.phase == "done" and c.episode == 8
+    # replay composition: exactly the fill, all by WRA, then every training step; no demonstrations
+    assert (c.fill_steps, c.fill_wra_steps, c.fill_policy_steps, c.demo_transitions) == (60, 60, 0, 0)
+    assert trainer.agent.replay.agent_steps == 60 + c.train_steps
+    assert trainer.agent.replay.demo_transitions == 0
+    # updates only after the fill, one per 4 steps
+    assert c.updates == c.train_steps // 4 == trainer.agent.updates
+    table = rows(tmp_path / "r" / "episodes.csv")
+    assert [r["episode"] for r in table] == [str(i) for i in range(1, 9)]
+    assert tuple(table[0]) == EPISODE_COLUMNS
+    assert sum(int(r["steps"]) for r in table) == c.train_steps
+    for r in table:  # toy rewards: -0.05 per step except the goal step
+        steps, success = int(r["steps"]), r["success"] == "1"
+        assert float(r["total_reward"]) == pytest.approx(-0.05 * (steps - success), abs=1e-4)
+    assert list((tmp_path / "r" / "tb").glob("events.out.tfevents.*"))
+    from gwtool.agent import read_checkpoint
+
+    meta = read_checkpoint(tmp_path / "r" / "model.pt")["meta"]
+    assert meta["architecture"] == "rainbow-dueling-c51-noisy-v1" and meta["observation"]["shape"] == [4, 84, 84]
+    assert (meta["stage"], meta["phantom"], meta["episodes_trained"], meta["model"]) == ("proximal", TOY, 8, "custom")
+
+
+def test_same_seed_same_episodes(tmp_path):
+    def table(name, seed):
+        train(tiny(seed=seed, episodes=6), tmp_path / name, progress=False)
+        return [{k: v for k, v in r.items() if k != "wall_time_s"} for r in rows(tmp_path / name / "episodes.csv")]
+
+    a, b, c = table("a", 1), table("b", 1), table("c", 2)
+    assert a == b
+    assert a != c
+
+
+def _write_demos(folder, n=3):
+    from gwtool.demo.format import DemoEpisode, save_episode
+
+    env = ToyGoalSideEnv()
+    total = 0
+    for k in range(n):
+        obs, info = env.reset(seed=100 + k)
+        frames, actions, rewards = [env.last_frame.copy()], [], []
+        done = False
+        while not done:
+            a = env.expert_action()
+            obs, r, term, trunc, info = env.step(a)
+            frames.append(env.last_frame.copy()), actions.append(a), rewards.append(r)
+            done = term or trunc
+        save_episode(folder / f"episode_{k + 1:05d}.npz",
+                     DemoEpisode(np.stack(frames), actions, rewards, np.zeros((len(frames), 2)),
+                                 np.arange(len(actions), dtype=float), target=str(info["goal"]),
+                                 success=True, terminated=True))
+        total += len(actions)
+    return total
+
+
+def test_p1_demonstrations_pretraining_and_fill(tmp_path):
+    demos = tmp_path / "demos"
+    n_demo = _write_demos(demos)
+    cfg = tiny(preset="P1", demos=str(demos), episodes=2, yaml={"fill": {"steps": 40}})
+    assert (cfg.model, cfg.fill.method) == ("P1", "wra")
+    folder = RunFolder(tmp_path / "p1")
+    trainer = Trainer(cfg.model_copy(update={"agent": {**SMALL_AGENT, "seed": 0}}), folder, progress=False)
+    folder.start_new(cfg)
+    c = trainer.run().counters
+    replay = trainer.agent.replay
+    # demo slots present and permanent: every demonstration transition is still flagged and sampleable
+    assert (c.demo_episodes, c.demo_transitions) == (3, n_demo)
+    assert replay.demo_transitions == n_demo and int((replay.demo & replay.active).sum()) == n_demo
+    assert c.pretrain_updates == 20  # the preset's 1,000 scaled down by the test config
+    assert (c.fill_steps, c.fill_wra_steps) == (40, 40)
+    assert trainer.agent.updates == 20 + c.updates
+
+
+def test_demos_from_another_phantom_rejected(tmp_path):
+    from gwtool.demo.format import load_episode, save_episode
+
+    demos = tmp_path / "demos"
+    _write_demos(demos, 1)
+    ep = load_episode(demos / "episode_00001.npz")
+    ep.phantom = "rca3d"
+    save_episode(demos / "episode_00001.npz", ep)
+    cfg = compose_config("P1", demos=str(demos)).model_copy(update={"env_id": TOY})
+    trainer = Trainer(cfg.model_copy(update={"agent": dict(SMALL_AGENT)}), RunFolder(tmp_path / "x"), progress=False)
+    trainer.cfg = trainer.cfg.model_copy(update={"env_id": "gwtool/Guidewire-v0"})  # pretend: phantom check applies
+    with pytest.raises(GwtoolError, match="recorded on phantom 'rca3d'"):
+        trainer._load_demos()
+
+
+def _fresh_model(tmp_path, env_id):
+    """A model.pt of an untrained agent with run metadata (the `--init` source)."""
+    from gwtool.train.agent_io import build_agent, save_model
+
+    cfg = tiny(env_id=env_id)
+    return save_model(build_agent(cfg), tmp_path / "init.pt", cfg, env_id, "", episodes=0)
+
+
+def test_mixed_fill_by_zone(tmp_path):
+    env_id = "gwtool-test/ZoneToy-v0"
+    init = _fresh_model(tmp_path, env_id)
+    cfg = tiny(env_id=env_id, init=str(init), fill_method="mixed", fill_steps=80, stage="medial", episodes=1)
+    assert cfg.fill.policy_zones == ["proximal"]
+    ZoneToy.zones_seen = []
+    folder = RunFolder(tmp_path / "m3")
+    trainer = Trainer(cfg, folder, progress=False)
+    folder.start_new(cfg)
+    c = trainer.run().counters
+    fill_zones = ZoneToy.zones_seen[:80]
+    assert c.fill_steps == 80 and c.fill_policy_steps + c.fill_wra_steps == 80
+    assert c.fill_policy_steps == fill_zones.count("proximal") > 0
+    assert c.fill_wra_steps == fill_zones.count("medial") > 0
+    assert trainer.agent.replay.agent_steps == 80 + c.train_steps
+    traj = np.load(tmp_path / "m3" / "trajectories" / "episode_00001.npz")
+    assert traj["tip_px"].shape == (len(traj["actions"]) + 1, 2)
+
+
+def test_ctrl_c_then_resume_continues_with_identical_counters(tmp_path):
+    out = tmp_path / "run"
+    InterruptingToy.count, InterruptingToy.at = 0, 60 + 25  # during the training episodes, after the fill
+    cfg = tiny(env_id="gwtool-test/InterruptingToy-v0", episodes=10)
+    first = train(cfg, out, progress=False)
+    assert first.interrupted and first.counters.phase == "train" and 0 < first.counters.episode < 10
+    assert first.counters.interrupted_episodes in (0, 1)
+    assert len(rows(out / "episodes.csv")) == first.counters.episode
+    InterruptingToy.at = 10**9
+    folder = RunFolder(out)
+    resumed = Trainer(folder.resume_config(), folder, resume=True, progress=False)
+    assert asdict(resumed.counters) == asdict(first.counters)
+    assert resumed.agent.updates == first.counters.updates
+    assert resumed.agent.replay.agent_steps == 60 + first.counters.train_steps
+    final = resumed.run()
+    assert not final.interrupted and final.counters.episode == 10
+    assert [int(r["episode"]) for r in rows(out / "episodes.csv")] == list(range(1, 11))
+    assert final.counters.updates == final.counters.train_steps // 4
+
+
+def test_ctrl_c_during_fill_resumes_the_fill(tmp_path):
+    out = tmp_path / "run"
+    InterruptingToy.count, InterruptingToy.at = 0, 30
+    first = train(tiny(env_id="gwtool-test/InterruptingToy-v0", episodes=2), out, progress=False)
+    assert first.interrupted and first.counters.phase == "fill" and first.counters.fill_steps == 30
+    InterruptingToy.at = 10**9
+    final = train(None, out, resume=True, progress=False)
+    assert final.counters.fill_steps == 60 and final.counters.episode == 2
+
+
+def test_resume_missing_run_errors(tmp_path):
+    with pytest.raises(GwtoolError, match="cannot resume: run folder does not exist"):
+        train(None, tmp_path / "nope", resume=True)
+
+
+def test_new_run_refuses_existing_run(tmp_path):
+    train(tiny(episodes=1), tmp_path / "r", progress=False)
+    with pytest.raises(GwtoolError, match="already holds a run"):
+        train(tiny(episodes=1), tmp_path / "r", progress=False)
+
+
+def test_eval_writes_episodes_csv(tmp_path):
+    from gwtool.train.evaluate import evaluate
+
+    train(tiny(episodes=2), tmp_path / "r", progress=False)
+    summary = evaluate(tmp_path / "r" / "model.pt", tmp_path / "ev", env_id=TOY, episodes=5, max_steps=20,
+                       progress=False)
+    table = rows(tmp_path / "ev" / "episodes.csv")
+    assert len(table) == 5 and summary.episodes == 5
+    assert summary.success_rate == pytest.approx(np.mean([r["success"] == "1" for r in table]))
+    assert (tmp_path / "ev" / "summary.json").is_file()
+
+
+def test_eval_rejects_model_of_another_phantom(tmp_path):
+    from gwtool.train.evaluate import evaluate
+
+    init = _fresh_model(tmp_path, "gwtool-test/ZoneToy-v0")
+    with pytest.raises(GwtoolError, match="trained on phantom 'gwtool-test/ZoneToy-v0'"):
+        evaluate(init, tmp_path / "ev", env_id=TOY, episodes=1, progress=False)
+
+
+def test_checkpoint_mismatch_exits_2_through_cli(tmp_path):
+    from typer.testing import CliRunner
+
+    from gwtool.cli.main import app
+
+    init = _fresh_model(tmp_path, TOY)  # hidden 32
+    yaml_path = tmp_path / "c.yaml"
+    yaml_path.write_text(f"env_id: '{TOY}'\nepisodes: 1\nfill: {{steps: 10}}\nagent: {{hidden: 64, precision: fp32}}\n")
+    res = CliRunner().invoke(app, ["train", "--config", str(yaml_path), "--init", str(init), "--out",
+                                   str(tmp_path / "run"), "--no-progress"])
+    assert res.exit_code == 2, res.output
+    assert "hidden 32 does not match this agent's 64" in res.output and str(init) in res.output
+    assert not (tmp_path / "run").exists()  # nothing written
+    res = CliRunner().invoke(app, ["train", "--out", str(tmp_path / "nope"), "--resume"])
+    assert res.exit_code == 2 and "cannot resume" in res.output
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("episodes: many\n")
+    res = CliRunner().invoke(app, ["train", "--config", str(bad)])
+    assert res.exit_code == 2 and "field 'episodes'" in res.output and str(bad) in res.output
