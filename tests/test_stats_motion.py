@@ -97,3 +97,27 @@ def test_trajectory_files_and_errors(tmp_path):
     (folder / "episode_00007.npz").write_bytes(b"not a zip")
     with pytest.raises(GwtoolError, match="unreadable trajectory file"):
         load_trajectory(folder / "episode_00007.npz")
+
+
+def test_zones_from_the_phantom_when_the_file_has_none(tmp_path):
+    pytest.importorskip("gwtool.phantom")
+    from gwtool.phantom import Phantom
+    from gwtool.stats.motion import motion_by_model
+    from gwtool.stats.runs import EPISODE_COLUMNS, load_run
+
+    try:
+        ph = Phantom.load("lad2d")
+    except GwtoolError as exc:
+        pytest.skip(f"bundled phantom unavailable: {exc}")
+    path = np.asarray(ph.targets["dist-main"].path_px, float)[::3]  # entry -> distal target along the main vessel
+    run = tmp_path / "D2-s0"
+    (run / "trajectories").mkdir(parents=True)
+    (run / "episodes.csv").write_text(",".join(EPISODE_COLUMNS) + "\n1,dist-main,1,10,1,1,0,0,goal\n")
+    (run / "config.yaml").write_text("model: D2\nphantom: lad2d\n")
+    np.savez(run / "trajectories" / "episode_00001.npz", tip_px=path, actions=np.zeros(len(path) - 1, int),
+             target=np.array("dist-main"))
+    st = motion_by_model([load_run(run)], progress=False)["D2"]
+    counts = {z: int(t["F"].sum()) for z, t in st.displacement.items()}
+    assert set(counts) == {"all", "proximal", "medial", "distal"}
+    assert counts["proximal"] + counts["medial"] + counts["distal"] == counts["all"] == len(path) - 1
+    assert min(counts["proximal"], counts["medial"], counts["distal"]) > 3

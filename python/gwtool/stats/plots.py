@@ -73,12 +73,12 @@ def plot_learning_curves(runs: list[Run], out_dir: str | Path, window: int = DEF
         }
         for ax, (key, _) in zip(axes, panels):
             raw = per_seed[key]
-            if key != "success":  # the per-episode values behind the moving average
-                ax.scatter(x, raw.mean(axis=0), s=2, alpha=0.25)
-                raw = np.vstack([moving_average(v, window) for v in raw])
-            line = ax.plot(x, raw.mean(axis=0), label=f"{model} (n={len(members)})", gid=f"{key}-{safe_name(model)}")[0]
+            curves = raw if key == "success" else np.vstack([moving_average(v, window) for v in raw])
+            line = ax.plot(x, curves.mean(axis=0), label=f"{model} (n={len(members)})", gid=f"{key}-{safe_name(model)}")[0]
             if len(members) > 1:
-                ax.fill_between(x, raw.min(axis=0), raw.max(axis=0), color=line.get_color(), alpha=0.2, linewidth=0)
+                ax.fill_between(x, curves.min(axis=0), curves.max(axis=0), color=line.get_color(), alpha=0.2, linewidth=0)
+            if key != "success":  # every seed's per-episode values behind the moving average
+                ax.scatter(np.tile(x, len(raw)), raw.ravel(), s=4, alpha=0.3, color=line.get_color(), linewidths=0)
     for ax, (_, label) in zip(axes, panels):
         ax.set_ylabel(label)
         ax.grid(alpha=0.3)
@@ -121,7 +121,7 @@ def plot_trajectories(run: Run, out_dir: str | Path, per_phase: int = 5) -> tupl
     palette = [f"C{i}" for i in range(10)]
     for ax, phase in zip(axes, PHASES):
         if mask is not None:
-            ax.imshow(mask, cmap="gray", vmin=0, vmax=1.6, interpolation="nearest")
+            ax.imshow(mask, cmap="Greys", vmin=0, vmax=3, interpolation="nearest")  # lumen light grey on white
         trajs: list[Trajectory] = [load_trajectory(p) for p in picks[phase]]
         for tr in trajs:
             color = colors.setdefault(tr.target, palette[len(colors) % len(palette)])
