@@ -1,0 +1,74 @@
+"""The centreline pipeline from a lumen mask and the editable settings to a complete Phantom."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from gwtool.errors import GwtoolError
+from gwtool.phantom import schema as S
+from gwtool.phantom.graph import GraphParams, centreline_graph, radius_field
+from gwtool.phantom.targets import TargetParams, default_stages, default_target_positions, make_target
+from gwtool.phantom.vessels import _direction, find_entry, nearest_end, orient_tree, vessel_polyline
+from gwtool.phantom.zones import default_zones
+
+
+def catheter_path(entry: np.ndarray, direction: np.ndarray, length_px: float, step_px: float = 20.0) -> np.ndarray:
+    """Straight catheter laid back from the ostium against the entry direction; last point = entry."""
+    s = np.linspace(length_px, 0.0, max(2, int(np.ceil(length_px / step_px)) + 1))
+    return entry[None, :] - s[:, None] * direction[None, :]
+
+
+def build_phantom(mask: np.ndarray, doc: S.PhantomDoc, image: np.ndarray | None = None, path: object = None):
+    """Graph, entry, vessels, catheter, zones, targets (kept names/positions from `doc`), stages."""
+    from gwtool.phantom.phantom import Phantom
+
+    mask = np.asarray(mask, bool)
+    if mask.sum() == 0:
+        raise GwtoolError("no vessel found (empty lumen mask)", path)
+    gp = GraphParams(**doc.params.graph.model_dump())
+    radius = radius_field(mask)
+    entry_xy = None if doc.entry_px is None else np.asarray(doc.entry_px, float)
+    if entry_xy is not None:
+        x, y = np.round(entry_xy).astype(int)
+        if not (0 <= y < mask.shape[0] and 0 <= x < mask.shape[1]) or not mask[y, x]:
+            raise GwtoolError(f"entry ({entry_xy[0]:g}, {entry_xy[1]:g}) is outside the lumen", path)
+    g = centreline_graph(mask, radius, gp, protect_xy=entry_xy)
+    if g.number_of_edges() == 0:
+        raise GwtoolError("no vessel found (the lumen has no centreline: too small or blob-shaped)", path)
+    entry = nearest_end(g, entry_xy) if entry_xy is not None else find_entry(g, mask.shape)
+    t, vessels, warnings = orient_tree(g, entry)
+    first = t.edges[entry, next(iter(t.successors(entry)))] if t.out_degree(entry) else None
+    if first is None:
+        raise GwtoolError("the entry has no vessel attached", path)
+    e_xy = t.nodes[entry]["xy"]
+    direction = _direction(first["polyline"], max(10.0, 3.0 * t.nodes[entry]["radius"]))
+    cath = catheter_path(e_xy, direction, doc.catheter.length_mm / doc.mm_per_px)
+    main_len = vessels[0].length_px
+    zones = ({k: list(v) for k, v in doc.zones.items()} if doc.zones
+             else default_zones(main_len, tuple(doc.params.zone_fractions)))
+    zones["distal"][1] = min(zones["distal"][1], main_len)
+    tp = TargetParams(subgoal_spacing_px=doc.params.subgoal_spacing_px, goal_radius_px=doc.params.goal_radius_px,
+                      subgoal_radius_px=doc.params.subgoal_radius_px, terminal_radius_px=doc.params.terminal_radius_px)
+    positions = ({n: np.asarray(td.position_px, float) for n, td in doc.targets.items()} if doc.targets
+                 else default_target_positions(t, vessels, zones))
+    targets = {n: make_target(t, vessels, entry, n, pos, zones, tp) for n, pos in positions.items()}
+    stages = {k: list(v) for k, v in doc.stages.items()} if doc.stages else default_stages(targets)
+    for stage, names in stages.items():
+        missing = [n for n in names if n not in targets]
+        if missing:
+            raise GwtoolError(f"stage {stage!r} names unknown target(s) {', '.join(missing)}", path)
+    new_doc = doc.model_copy(deep=True)
+    new_doc.entry_px = (float(e_xy[0]), float(e_xy[1]))
+    ph = Phantom(id=doc.name, mask=mask, mm_per_px=doc.mm_per_px, depth_mm=doc.depth_mm, entry_px=e_xy.copy(),
+                 entry_direction=direction, catheter_path_px=cath,
+                 catheter_inner_diameter_mm=doc.catheter.inner_diameter_mm, graph=t, vessels=vessels,
+                 zones=zones, targets=targets, stages=stages, doc=new_doc, image=image, warnings=warnings)
+    from gwtool.phantom.persist import sync_doc
+
+    sync_doc(ph)
+    return ph
+
+
+def main_polyline(ph) -> np.ndarray:
+    """Centreline of the main vessel (k, 2) px from the entry."""
+    return vessel_polyline(ph.graph, ph.vessels[0])

@@ -1,0 +1,137 @@
+"""The Phantom: a lumen mask with its centreline tree, entry, catheter, zones, targets and stages.
+
+`Phantom.load(name_or_dir)` reads a phantom folder (phantom.yaml + mask.png) as written;
+`Phantom.build(dir)` recomputes everything derived from the mask and the editable fields;
+`Phantom.from_mask(...)` runs the pipeline in memory; `save(dir)` writes the folder atomically.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import shutil
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import networkx as nx
+import numpy as np
+
+from gwtool.errors import GwtoolError
+from gwtool.phantom import schema as S
+from gwtool.phantom.targets import Target, TargetParams
+
+
+def _pts(a) -> list[tuple[float, float]]:
+    return [(round(float(x), 2), round(float(y), 2)) for x, y in np.asarray(a, float).reshape(-1, 2)]
+
+
+@dataclass
+class Phantom:
+    """A vessel phantom in image pixels (x = column, y = row); see docs/contracts.md, gwtool.phantom."""
+
+    id: str
+    mask: np.ndarray
+    mm_per_px: float
+    depth_mm: float
+    entry_px: np.ndarray
+    entry_direction: np.ndarray
+    catheter_path_px: np.ndarray
+    catheter_inner_diameter_mm: float
+    graph: nx.DiGraph
+    vessels: list
+    zones: dict[str, list[float]]
+    targets: dict[str, Target]
+    stages: dict[str, list[str]]
+    doc: S.PhantomDoc
+    folder: Path | None = None
+    image: np.ndarray | None = None
+    hash: str = ""
+    warnings: list[str] = field(default_factory=list)
+    _distance: object = None
+
+    # ----- 3D -----------------------------------------------------------------------------
+    @property
+    def is_3d(self) -> bool:
+        return self.doc.three_d is not None
+
+    @property
+    def tubes_mm(self) -> list[tuple[np.ndarray, np.ndarray]]:
+        """3D centreline tree: [(points (k, 3) mm, radii (k,) mm)]; empty for a 2D phantom."""
+        if self.doc.three_d is None:
+            return []
+        return [(np.asarray(t.points_mm, float), np.asarray(t.radii_mm, float)) for t in self.doc.three_d.tubes]
+
+    @property
+    def camera(self):
+        """The perspective camera of a 3D phantom (gwtool.phantom.camera.Camera), None for 2D."""
+        if self.doc.three_d is None:
+            return None
+        from gwtool.phantom.camera import Camera
+
+        return Camera.from_doc(self.doc.three_d.camera)
+
+    def project(self, points_mm) -> np.ndarray:
+        """Image pixels (k, 2) of points in mm: the camera for 3D, x/mm_per_px, y/mm_per_px for 2D."""
+        p = np.asarray(points_mm, float)
+        if self.is_3d:
+            return self.camera.project(p)
+        return p[..., :2] / self.mm_per_px
+
+    # ----- queries ------------------------------------------------------------------------
+    def distance_to_goal_px(self, point_px, target: str | Target) -> float | np.ndarray:
+        """Path distance (px) along the centreline from the centreline point nearest `point_px` to the target."""
+        from gwtool.phantom.centreline_distance import CentrelineDistance
+
+        tg = self.targets[target] if isinstance(target, str) else target
+        if self._distance is None:
+            self._distance = CentrelineDistance(self.graph)
+        return self._distance.distance(point_px, tg.edge, tg.index)
+
+    @property
+    def name(self) -> str:
+        return self.id
+
+    @property
+    def main_length_px(self) -> float:
+        return float(self.vessels[0].length_px)
+
+    # ----- construction -------------------------------------------------------------------
+    @classmethod
+    def from_mask(cls, mask: np.ndarray, doc: S.PhantomDoc, image: np.ndarray | None = None,
+                  path: object = None) -> "Phantom":
+        """Run the centreline pipeline on `mask` with the editable settings of `doc`; derive the rest."""
+        from gwtool.phantom.build import build_phantom
+
+        return build_phantom(mask, doc, image=image, path=path)
+
+    @classmethod
+    def load(cls, name_or_dir: str | os.PathLike) -> "Phantom":
+        """A bundled phantom by name, or a folder holding phantom.yaml (as written: no recomputation)."""
+        from gwtool.phantom.bundled import resolve
+        from gwtool.phantom.persist import read_folder
+
+        return read_folder(resolve(name_or_dir), rebuild=False)
+
+    @classmethod
+    def build(cls, folder: str | os.PathLike) -> "Phantom":
+        """Recompute the derived parts of a folder's phantom.yaml from its mask and editable fields."""
+        from gwtool.phantom.persist import read_folder
+
+        return read_folder(Path(folder), rebuild=True)
+
+    def save(self, folder: str | os.PathLike, extra_files: dict[str, bytes] | None = None) -> Path:
+        """Write phantom.yaml, mask.png (and `extra_files`) into `folder` via a temporary folder."""
+        from gwtool.phantom.persist import write_folder
+
+        return write_folder(self, Path(folder), extra_files or {})
+
+    def summary_rows(self) -> list[tuple[str, str, str, str, str, str]]:
+        """(target, zone, vessel, path mm, subgoals, terminals) per target."""
+        return [(n, t.zone, str(t.vessel), f"{t.path_length_px * self.mm_per_px:.1f}",
+                 str(len(t.subgoals_px)), str(len(t.terminals_px))) for n, t in self.targets.items()]
+
+
+def content_hash(yaml_bytes: bytes, mask_bytes: bytes) -> str:
+    """Short content hash of a phantom (phantom.yaml + mask.png)."""
+    return hashlib.sha256(yaml_bytes + b"\0" + mask_bytes).hexdigest()[:16]

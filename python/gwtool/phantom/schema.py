@@ -1,0 +1,140 @@
+"""phantom.yaml, format version 1: the documented, validated source of truth of a phantom folder.
+
+Editable by a user (then `gwtool phantom build DIR` recomputes what depends on them):
+  name, description, mm_per_px, depth_mm, entry_px, catheter.inner_diameter_mm,
+  catheter.length_mm, params.*, zones (path-length intervals along the main vessel, px),
+  targets.<name>.position_px (rename a target by renaming its key), stages.
+Derived (rewritten by build; delete zones/stages to re-derive them from params):
+  entry_direction, catheter.path_px, targets.<name>.{zone, vessel, path_length_px, path_px,
+  subgoals_px, terminals_px}, graph.
+All positions are image pixels (x = column, y = row); lengths in px unless the key says mm.
+"""
+
+from __future__ import annotations
+
+from typing import Literal
+
+from pydantic import BaseModel, ConfigDict, Field, field_validator
+
+FORMAT = "gwtool-phantom"
+VERSION = 1
+
+Point = tuple[float, float]
+Point3 = tuple[float, float, float]
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+
+class GraphParamsDoc(_Strict):
+    spur_factor: float = Field(1.6, gt=0, description="prune end branches shorter than this x junction radius + extra")
+    spur_extra_px: float = Field(3.0, ge=0)
+    merge_factor: float = Field(0.8, ge=0, description="merge junctions closer than this x radius")
+    smooth_sigma_px: float = Field(2.0, ge=0, description="centreline smoothing along the skeleton")
+
+
+class ParamsDoc(_Strict):
+    subgoal_spacing_px: float = Field(20.0, gt=0, description="subgoal spacing after bifurcations (paper: 20 px)")
+    goal_radius_px: float = Field(6.0, gt=0, description="tip within this distance reaches the goal")
+    subgoal_radius_px: float = Field(6.0, gt=0)
+    terminal_radius_px: float = Field(5.0, gt=0)
+    zone_fractions: tuple[float, float] = Field((0.3, 0.7), description="default zone split of the main vessel")
+    graph: GraphParamsDoc = GraphParamsDoc()
+
+    @field_validator("zone_fractions")
+    @classmethod
+    def _ordered(cls, v):
+        if not 0.0 < v[0] < v[1] < 1.0:
+            raise ValueError("zone_fractions must satisfy 0 < a < b < 1")
+        return v
+
+
+class CatheterDoc(_Strict):
+    inner_diameter_mm: float = Field(1.8, gt=0, description="guiding catheter lumen (JL 3.5 6 Fr: 1.8 mm)")
+    length_mm: float = Field(300.0, gt=0, description="straight catheter laid back from the ostium")
+    path_px: list[Point] | None = Field(None, description="derived: catheter centreline, last point = entry")
+
+
+class TargetDoc(_Strict):
+    position_px: Point
+    zone: str | None = None
+    vessel: int | None = None
+    path_length_px: float | None = None
+    path_px: list[Point] | None = None
+    subgoals_px: list[Point] | None = None
+    terminals_px: list[Point] | None = None
+
+
+class NodeDoc(_Strict):
+    id: int
+    xy: Point
+    radius: float
+    dist_px: float
+
+
+class EdgeDoc(_Strict):
+    u: int
+    v: int
+    vessel: int
+    length_px: float
+    polyline: list[Point]
+    radii: list[float]
+
+
+class VesselDoc(_Strict):
+    id: int
+    parent: int | None
+    origin: int
+    edges: list[tuple[int, int]]
+    length_px: float
+    mean_radius_px: float
+
+
+class GraphDoc(_Strict):
+    entry: int
+    nodes: list[NodeDoc]
+    edges: list[EdgeDoc]
+    vessels: list[VesselDoc]
+
+
+class TubeDoc(_Strict):
+    name: str
+    points_mm: list[Point3]
+    radii_mm: list[float]
+
+
+class CameraDoc(_Strict):
+    """Pinhole camera: x_px = f * X_c / Z_c + c, camera frame from world by R (rows) and t (mm)."""
+
+    width_px: int
+    height_px: int
+    focal_px: float
+    principal_px: Point
+    rotation: tuple[Point3, Point3, Point3]
+    translation_mm: Point3
+
+
+class ThreeDDoc(_Strict):
+    tubes: list[TubeDoc]
+    camera: CameraDoc
+
+
+class PhantomDoc(_Strict):
+    format: Literal["gwtool-phantom"] = FORMAT
+    version: Literal[1] = VERSION
+    name: str
+    description: str = ""
+    image: str | None = Field(None, description="source image file in the folder")
+    mask: str = Field("mask.png", description="lumen mask, white = lumen")
+    mm_per_px: float = Field(gt=0)
+    depth_mm: float = Field(3.0, gt=0, description="channel depth of a 2D plate")
+    entry_px: Point | None = Field(None, description="ostium; None = found automatically")
+    entry_direction: Point | None = None
+    catheter: CatheterDoc = CatheterDoc()
+    params: ParamsDoc = ParamsDoc()
+    zones: dict[Literal["proximal", "medial", "distal"], tuple[float, float]] | None = None
+    targets: dict[str, TargetDoc] | None = None
+    stages: dict[str, list[str]] | None = None
+    graph: GraphDoc | None = None
+    three_d: ThreeDDoc | None = None

@@ -1,0 +1,150 @@
+"""Lumen segmentation of a phantom photo, angiogram-like image or mask.
+
+Pipeline: pick the colour channel with the best vessel/background separation, decide the
+polarity (vessels darker or brighter than the background), divide out the uneven illumination
+with a background estimated by normalised convolution over non-vessel pixels, hysteresis
+threshold at Otsu's level (an adaptive threshold, since the background is flattened), clean up
+(opening, small objects, hole filling for reflections, smoothing) and keep the connected tree
+containing the entry.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from gwtool.errors import GwtoolError
+
+
+@dataclass
+class SegmentParams:
+    """Segmentation knobs; defaults suit phone/camera photos of acrylic trainers and clean masks."""
+
+    polarity: str = "auto"  # auto | dark (vessels darker than background) | bright
+    smooth_sigma_px: float = 1.0
+    background_sigma_frac: float = 1 / 12  # illumination scale as a fraction of the larger side
+    hysteresis_low: float = 0.6  # low threshold as a fraction of Otsu's
+    min_object_px: int = 30
+    max_hole_frac: float = 0.001  # holes (reflections) up to this fraction of the image are filled
+    min_component_frac: float = 0.02  # other components above this fraction of the kept one are warned about
+
+
+@dataclass
+class Segmentation:
+    """A lumen mask and how it was obtained."""
+
+    mask: np.ndarray  # (H, W) bool
+    polarity: str
+    channel: str
+    warnings: list[str] = field(default_factory=list)
+
+
+def _otsu(x: np.ndarray) -> float:
+    from skimage.filters import threshold_otsu
+
+    return float(threshold_otsu(x))
+
+
+def _polarity(g: np.ndarray, sigma: float) -> str:
+    """Vessels are the minority, thin structures: the residual from a large blur is skewed toward them."""
+    import cv2
+    from scipy.stats import skew
+
+    d = g - cv2.GaussianBlur(g, (0, 0), sigma)
+    return "dark" if skew(d.ravel()) < 0 else "bright"
+
+
+def _vessel_signal(g: np.ndarray, sigma: float) -> np.ndarray:
+    """Illumination-free vessel contrast in [0, 1] for dark vessels: 1 - image / background."""
+    import cv2
+
+    fg = g < _otsu(g)
+    for _ in range(2):
+        w = (~cv2.dilate(fg.astype(np.uint8), np.ones((5, 5), np.uint8)).astype(bool)).astype(np.float32)
+        num = cv2.GaussianBlur(g * w, (0, 0), sigma)
+        den = cv2.GaussianBlur(w, (0, 0), sigma)
+        bg = np.where(den > 1e-3, num / np.maximum(den, 1e-3), float(np.median(g[w > 0])) if w.any() else 1.0)
+        s = np.clip(1.0 - g / np.maximum(bg, 1e-3), 0.0, 1.0)
+        if s.max() - s.min() < 1e-6:
+            return s
+        fg = s > _otsu(s)
+    return s
+
+
+def _separation(s: np.ndarray) -> float:
+    """Otsu's between-class variance over total variance (1 = perfectly two-valued)."""
+    t = _otsu(s)
+    a, b = s[s <= t], s[s > t]
+    if a.size == 0 or b.size == 0:
+        return 0.0
+    wa, wb = a.size / s.size, b.size / s.size
+    return float(wa * wb * (a.mean() - b.mean()) ** 2 / max(s.var(), 1e-12))
+
+
+def segment_lumen(image: np.ndarray, entry_px: tuple[float, float] | None = None,
+                  params: SegmentParams | None = None, path: object = None) -> Segmentation:
+    """Binary lumen of the vessel tree containing `entry_px` (or the largest tree) in `image` (float [0,1])."""
+    import cv2
+    from scipy import ndimage as ndi
+    from skimage.filters import apply_hysteresis_threshold
+    from skimage.morphology import remove_small_holes, remove_small_objects
+
+    p = params or SegmentParams()
+    if p.polarity not in ("auto", "dark", "bright"):
+        raise GwtoolError(f"polarity must be auto, dark or bright, not {p.polarity!r}", path)
+    if float(np.nanmax(image) - np.nanmin(image)) < 0.02:
+        raise GwtoolError("image is empty or uniform (no contrast)", path)
+    h, w = image.shape[:2]
+    sigma_bg = max(8.0, p.background_sigma_frac * max(h, w))
+    channels = {"grey": image if image.ndim == 2 else image @ np.array([0.299, 0.587, 0.114], np.float32)}
+    if image.ndim == 3:
+        channels.update({"red": image[..., 0], "green": image[..., 1], "blue": image[..., 2]})
+    best = None
+    for name, ch in channels.items():
+        g = cv2.GaussianBlur(np.ascontiguousarray(ch, np.float32), (0, 0), p.smooth_sigma_px)
+        pol = _polarity(g, sigma_bg) if p.polarity == "auto" else p.polarity
+        s = _vessel_signal(g if pol == "dark" else 1.0 - g, sigma_bg)
+        if s.max() - s.min() < 1e-6:
+            continue
+        sep = _separation(s)
+        if best is None or sep > best[0]:
+            best = (sep, name, pol, s)
+    if best is None:
+        raise GwtoolError("no vessel found (no contrast after illumination correction)", path)
+    _, channel, polarity, s = best
+    t = _otsu(s)
+    mask = apply_hysteresis_threshold(s, p.hysteresis_low * t, t)
+    mask = ndi.binary_opening(mask, structure=np.ones((3, 3), bool))
+    mask = remove_small_objects(mask, max_size=p.min_object_px)
+    mask = remove_small_holes(mask, max_size=max(64, int(p.max_hole_frac * h * w)))
+    mask = cv2.GaussianBlur(mask.astype(np.float32), (0, 0), 1.0) > 0.5
+    return keep_entry_tree(mask, entry_px, p, path, polarity=polarity, channel=channel)
+
+
+def keep_entry_tree(mask: np.ndarray, entry_px, p: SegmentParams, path: object,
+                    polarity: str = "bright", channel: str = "mask") -> Segmentation:
+    """Keep the 8-connected component containing the entry (or the largest), warn about other big ones."""
+    from scipy import ndimage as ndi
+
+    labels, n = ndi.label(mask, structure=np.ones((3, 3), bool))
+    if n == 0:
+        raise GwtoolError("no vessel found (empty lumen mask)", path)
+    sizes = np.bincount(labels.ravel())[1:]
+    if entry_px is not None:
+        x, y = int(round(entry_px[0])), int(round(entry_px[1]))
+        if not (0 <= y < mask.shape[0] and 0 <= x < mask.shape[1]):
+            raise GwtoolError(f"entry ({entry_px[0]:g}, {entry_px[1]:g}) is outside the image", path)
+        keep = labels[y, x]
+        if keep == 0:
+            raise GwtoolError(f"entry ({entry_px[0]:g}, {entry_px[1]:g}) is outside the lumen", path)
+    else:
+        keep = int(np.argmax(sizes)) + 1
+    warnings = []
+    others = [i + 1 for i, sz in enumerate(sizes)
+              if i + 1 != keep and sz >= max(p.min_object_px, p.min_component_frac * sizes[keep - 1])]
+    if others:
+        warnings.append(f"{len(others)} other disconnected structure(s) ignored "
+                        f"(largest {int(max(sizes[i - 1] for i in others))} px); kept the tree with the entry "
+                        f"({int(sizes[keep - 1])} px)")
+    return Segmentation(labels == keep, polarity, channel, warnings)
