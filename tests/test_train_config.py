@@ -126,3 +126,15 @@ def test_parse_wra():
 def test_unknown_preset():
     with pytest.raises(GwtoolError, match="unknown preset 'P9'"):
         compose_config("P9")
+
+
+def test_resume_options_must_match_saved_config():
+    from gwtool.cli.train import check_resume_options
+
+    saved = compose_config("P2", seed=3).to_dict()
+    check_resume_options(saved, {"stage": "proximal", "seed": 3, "preset": "P2", "wra": [0.4, 0.2, 0.4],
+                                 "episodes": 2000, "init": None})
+    with pytest.raises(GwtoolError, match="--stage medial differs"):
+        check_resume_options(saved, {"stage": "medial"})
+    with pytest.raises(GwtoolError, match="--fill policy differs"):
+        check_resume_options(saved, {"fill_method": "policy"})

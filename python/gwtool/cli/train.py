@@ -23,6 +23,26 @@ def parse_wra(text: str | None) -> list[float] | None:
     return values
 
 
+_RESUME_FIELDS = {"phantom": ("phantom",), "stage": ("stage",), "preset": ("preset",), "init": ("init",),
+                  "reset_head": ("reset_head",), "demos": ("demos",), "fill_method": ("fill", "method"),
+                  "fill_steps": ("fill", "steps"), "wra": ("fill", "wra"), "seed": ("seed",)}
+
+
+def check_resume_options(saved: dict, options: dict) -> None:
+    """Options repeated with --resume must agree with the run's config.yaml (only --episodes may change)."""
+    for name, value in options.items():
+        if value is None or name not in _RESUME_FIELDS:
+            continue
+        current = saved
+        for key in _RESUME_FIELDS[name]:
+            current = current.get(key) if isinstance(current, dict) else None
+        same = list(current) == list(value) if isinstance(value, list) else current == value
+        if not same:
+            flag = "--" + name.replace("_", "-").replace("fill-method", "fill")
+            raise GwtoolError(f"{flag} {value} differs from the resumed run's config.yaml ({current}); "
+                              "a resumed run keeps its configuration (only --episodes may change)")
+
+
 def register(app: typer.Typer, phantom_app: typer.Typer | None = None, demo_app: typer.Typer | None = None,
              stats_app: typer.Typer | None = None) -> None:
     """Add `train` and `eval` to the top-level app."""
@@ -56,6 +76,11 @@ def register(app: typer.Typer, phantom_app: typer.Typer | None = None, demo_app:
         if resume:
             if out is None:
                 raise GwtoolError("--resume needs --out RUN (the run folder to continue)")
+            if config is not None:
+                raise GwtoolError("--config does not apply to --resume: the run keeps its own config.yaml")
+            from gwtool.train.run import RunFolder
+
+            check_resume_options(RunFolder(out).resume_config().to_dict(), {**options, "preset": preset})
             result = train(None, out, resume=True, episodes=episodes, progress=progress)
         else:
             yaml_data = read_yaml(config) if config else None

@@ -59,31 +59,52 @@ def check_spaces(env: Any, name: str) -> None:
 
 
 class ZoneLocator:
-    """Zone (proximal/medial/distal) of the tip, for the mixed fill of Table 1 (M3, D1, D2).
+    """Zone (proximal/medial/distal) of the tip, for the mixed fill of Table 1 (M3, D1, D2) and trajectories.
 
-    Uses info["zone"] when the environment reports it; otherwise the nearest centreline: the zones'
-    target paths from the entry overlap along the main vessel, so the tip belongs to the most proximal
-    zone whose paths pass as close to it as the closest path does (within `tol_px`).
+    Uses info["zone"] when the environment reports it. Otherwise the phantom's own definition (paper,
+    Figure 2a; gwtool.phantom.targets.main_distance): the nearest centreline point, its path distance along
+    the main vessel (a side branch counts at its origin), and the zone interval holding that distance.
+    Phantoms without a centreline graph fall back to the nearest target path: the most proximal zone whose
+    target paths pass within `tol_px` of the closest one.
     """
 
     def __init__(self, phantom: Any | None = None, tol_px: float = 2.0) -> None:
         from scipy.spatial import cKDTree
 
         self.tol_px = tol_px
+        self._main: tuple[Any, np.ndarray, dict] | None = None
         self._trees: list[tuple[str, Any]] = []
-        if phantom is not None:
-            by_zone: dict[str, list[np.ndarray]] = {}
-            for target in phantom.targets.values():
-                by_zone.setdefault(str(target.zone), []).append(_densify(np.asarray(target.path_px, float)))
-            order = sorted(by_zone, key=lambda z: ZONE_ORDER.index(z) if z in ZONE_ORDER else len(ZONE_ORDER))
-            self._trees = [(z, cKDTree(np.concatenate(by_zone[z]))) for z in order]
+        if phantom is None:
+            return
+        if all(hasattr(phantom, k) for k in ("graph", "vessels", "zones")) and phantom.graph.number_of_edges():
+            from gwtool.phantom.targets import main_distance
+
+            points, dist = [], []
+            for u, v, data in phantom.graph.edges(data=True):
+                poly = np.asarray(data["polyline"], float)
+                points.append(poly)
+                dist.append([main_distance(phantom.graph, phantom.vessels, (u, v), i) for i in range(len(poly))])
+            self._main = (cKDTree(np.concatenate(points)), np.concatenate(dist), dict(phantom.zones))
+            return
+        by_zone: dict[str, list[np.ndarray]] = {}
+        for target in phantom.targets.values():
+            by_zone.setdefault(str(target.zone), []).append(_densify(np.asarray(target.path_px, float)))
+        order = sorted(by_zone, key=lambda z: ZONE_ORDER.index(z) if z in ZONE_ORDER else len(ZONE_ORDER))
+        self._trees = [(z, cKDTree(np.concatenate(by_zone[z]))) for z in order]
 
     def __call__(self, info: dict[str, Any]) -> str | None:
         if "zone" in info:
             return str(info["zone"])
-        if not self._trees or "tip_px" not in info:
+        if "tip_px" not in info:
             return None
         tip = np.asarray(info["tip_px"], float)[:2]
+        if self._main is not None:
+            from gwtool.phantom.zones import zone_of
+
+            tree, dist, zones = self._main
+            return zone_of(float(dist[tree.query(tip)[1]]), zones)
+        if not self._trees:
+            return None
         dists = [tree.query(tip)[0] for _, tree in self._trees]
         best = min(dists)
         for (zone, _), d in zip(self._trees, dists):

@@ -12,7 +12,7 @@ import numpy as np
 
 from gwtool.fileio import atomic_write_text
 from gwtool.train.config import RunConfig
-from gwtool.train.envs import episode_seed, make_env
+from gwtool.train.envs import ZoneLocator, episode_seed, make_env
 from gwtool.train.run import EpisodeLog, EpisodeRecorder
 
 
@@ -65,6 +65,7 @@ def evaluate(model: str | Path, out: str | Path, phantom: str = "lad2d", stage: 
     environment = make_env(cfg)
     ph_id, ph_hash = phantom_identity(getattr(environment.unwrapped, "phantom", None), cfg)
     agent, meta = load_model(model, ph_id, ph_hash)
+    zone_of = ZoneLocator(getattr(environment.unwrapped, "phantom", None))
     out = Path(out)
     log = EpisodeLog(out / "episodes.csv")
     rows = []
@@ -72,7 +73,7 @@ def evaluate(model: str | Path, out: str | Path, phantom: str = "lad2d", stage: 
         for number in range(1, episodes + 1):
             t0 = time.perf_counter()
             obs, info = environment.reset(seed=episode_seed(seed, "eval", number))
-            rec = EpisodeRecorder(info)
+            rec = EpisodeRecorder(info, zone_of)
             terminated = truncated = False
             while not (terminated or truncated):
                 action = agent.act_greedy(obs)

@@ -271,7 +271,7 @@ class Trainer:
         replay = self.agent.replay
         obs, info = self.env.reset(seed=episode_seed(self.cfg.seed, phase, number))
         replay.start_episode(obs[-1])
-        rec = EpisodeRecorder(info)
+        rec = EpisodeRecorder(info, self.zone_of)
         while True:
             action = actor(obs, info)
             obs, reward, terminated, truncated, info = self.env.step(action)

@@ -135,8 +135,10 @@ class EpisodeLog:
 class EpisodeRecorder:
     """Accumulates one episode's actions, rewards, wall forces and tip positions from env infos."""
 
-    def __init__(self, reset_info: dict[str, Any]) -> None:
+    def __init__(self, reset_info: dict[str, Any], zone_of: Any = None) -> None:
         self.tips = [np.asarray(reset_info["tip_px"], np.float32)] if "tip_px" in reset_info else None
+        self.zone_of = zone_of
+        self.zones = [zone_of(reset_info) or ""] if zone_of is not None else None
         self.actions: list[int] = []
         self.total_reward = 0.0
         self.max_force = 0.0
@@ -149,6 +151,8 @@ class EpisodeRecorder:
         self.max_force = max(self.max_force, float(info.get("max_wall_force", 0.0)))
         if self.tips is not None:
             self.tips.append(np.asarray(info["tip_px"], np.float32))
+        if self.zones is not None:
+            self.zones.append(self.zone_of(info) or "")
         self.truncated = truncated
         self.info = info
 
@@ -171,14 +175,21 @@ class EpisodeRecorder:
         """trajectories/episode_NNNNN.npz, when the environment reports tip positions."""
         if self.tips is None:
             return None
-        return write_trajectory(folder, episode, np.stack(self.tips), np.asarray(self.actions), self.info.get("goal", ""))
+        zones = self.zones if self.zones is not None and any(self.zones) else None
+        return write_trajectory(folder, episode, np.stack(self.tips), np.asarray(self.actions),
+                                self.info.get("goal", ""), zones)
 
 
-def write_trajectory(folder: Path, episode: int, tip_px: np.ndarray, actions: np.ndarray, target: str) -> Path:
-    """Tip trajectory of one episode: trajectories/episode_NNNNN.npz with tip_px (T+1, 2), actions (T,), target."""
+def write_trajectory(folder: Path, episode: int, tip_px: np.ndarray, actions: np.ndarray, target: str,
+                     zones: list[str] | None = None) -> Path:
+    """Tip trajectory of one episode: trajectories/episode_NNNNN.npz with tip_px (T+1, 2), actions (T,), target
+    and, when known, zone (T+1,) str: the tip's zone at each position."""
     buf = io.BytesIO()
-    np.savez_compressed(buf, tip_px=np.asarray(tip_px, np.float32).reshape(-1, 2),
-                        actions=np.asarray(actions, np.int64), target=np.array(str(target)))
+    arrays = {"tip_px": np.asarray(tip_px, np.float32).reshape(-1, 2), "actions": np.asarray(actions, np.int64),
+              "target": np.array(str(target))}
+    if zones is not None:
+        arrays["zone"] = np.array(zones, dtype=str)
+    np.savez_compressed(buf, **arrays)
     path = Path(folder) / f"episode_{episode:05d}.npz"
     atomic_write_bytes(path, buf.getvalue())
     return path

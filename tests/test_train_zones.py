@@ -1,0 +1,55 @@
+"""Tip zones for the mixed fill (Table 1, M3/D1/D2), against the bundled lad2d phantom's zone intervals."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from gwtool.train.envs import ZoneLocator
+
+
+@pytest.fixture(scope="module")
+def lad2d():
+    from gwtool.phantom import Phantom
+
+    return Phantom.load("lad2d")
+
+
+def test_targets_lie_in_their_own_zone(lad2d):
+    locate = ZoneLocator(lad2d)
+    for name, target in lad2d.targets.items():
+        assert locate({"tip_px": target.position_px}) == target.zone, name
+
+
+def test_main_vessel_split_at_the_zone_boundaries(lad2d):
+    """Points on the main vessel change zone exactly where their path distance crosses the intervals."""
+    locate = ZoneLocator(lad2d)
+    g = lad2d.graph
+    checked = 0
+    for u, v, data in g.edges(data=True):
+        if data["vessel"] != 0:
+            continue
+        poly = np.asarray(data["polyline"], float)
+        s = g.nodes[u]["dist_px"] + np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(poly, axis=0), axis=1))])
+        for p, d in zip(poly[::3], s[::3]):
+            expected = next((z for z in ("proximal", "medial", "distal") if d < lad2d.zones[z][1]), "distal")
+            lo, hi = lad2d.zones[expected]
+            if min(d - lo, hi - d) < 2.0:  # a pixel from a boundary either side is fine
+                continue
+            assert locate({"tip_px": p}) == expected
+            checked += 1
+    assert checked > 50
+
+
+def test_side_branch_takes_the_zone_of_its_origin(lad2d):
+    locate = ZoneLocator(lad2d)
+    side = lad2d.targets["prox-side"]
+    # every point of the prox-side branch beyond the main vessel is proximal, however far it goes
+    assert {locate({"tip_px": p}) for p in side.path_px[-len(side.path_px) // 3:]} == {"proximal"}
+
+
+def test_info_zone_wins_and_missing_tip_gives_none(lad2d):
+    locate = ZoneLocator(lad2d)
+    assert locate({"zone": "distal", "tip_px": lad2d.targets["prox-main"].position_px}) == "distal"
+    assert locate({}) is None
+    assert ZoneLocator(None)({"tip_px": np.zeros(2)}) is None
