@@ -64,6 +64,11 @@ def test_compare_json_matches_scipy(pair):
     out = json.loads(res.stdout)
     ref = wilcoxon(np.round(a[:100] * 0.12, 4), np.round(b[:100] * 0.12, 4), zero_method="pratt")  # as in the csv
     assert out["n"] == 100 and out["p_value"] == pytest.approx(float(ref.pvalue), rel=1e-6)
+    more_a = write_run(ra.parent / "P1-s1", a[::-1], "P1", 1)
+    more_b = write_run(ra.parent / "P2-s1", b[::-1], "P2", 1)
+    out = json.loads(invoke("compare", ra, rb, "--also-a", more_a, "--also-b", more_b, "--json").stdout)
+    ref = wilcoxon(np.r_[a[-500:], a[::-1][-500:]], np.r_[b[-500:], b[::-1][-500:]])
+    assert out["n"] == 1000 and out["p_value"] == pytest.approx(float(ref.pvalue))
     table = invoke("compare", ra, rb)
     assert table.exit_code == 0 and "p < 0.001" in table.stdout and "yes" in table.stdout
 
@@ -93,6 +98,10 @@ def test_plot_and_motion_commands(tmp_path):
     names = sorted(p.name for p in (tmp_path / "fig").iterdir())
     assert names == ["learning_curves.png", "learning_curves.svg", "trajectories_P2-s0.png", "trajectories_P2-s0.svg"]
     assert "plain background (config names no phantom)" in res.stderr
+    bare = write_run(tmp_path / "bare", np.arange(30) + 5)
+    res = invoke("plot", bare, "-o", tmp_path / "fig3", "--window", "10")
+    assert res.exit_code == 0 and "Figure 5 skipped" in res.stderr
+    assert sorted(p.name for p in (tmp_path / "fig3").iterdir()) == ["learning_curves.png", "learning_curves.svg"]
     res = invoke("motion", run, "--json")
     assert res.exit_code == 0, res.output
     out = json.loads(res.stdout)
@@ -147,6 +156,7 @@ def test_every_error_exits_2_with_one_line(pair, tmp_path):
     np.savez(traj / "trajectories" / "episode_00002.npz", tip_px=np.zeros((4, 2)), actions=np.array([0]))
     _error(invoke("motion", traj), "tip_px has shape (4, 2), expected (2, 2)", "episode_00002.npz")
     _error(invoke("summary", ra, "--window", "0"), "window must be >= 1")
+    _error(invoke("compare", ra, rb, "--also-a", short), "cannot pair seeds: A has 2 run(s) and B has 1")
     usage = invoke("compare", ra, rb, "--metric", "speed")
     assert usage.exit_code == 2
 

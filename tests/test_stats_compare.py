@@ -119,3 +119,17 @@ def test_pairing_errors(tmp_path):
         compare_runs(ra, rc, metric="speed", window="all")
     with pytest.raises(GwtoolError, match="unknown window"):
         compare_runs(ra, rc, window="last7")
+
+
+def test_seeds_pair_in_order_and_pool(tmp_path):
+    rng = np.random.default_rng(5)
+    a = [rng.integers(50, 150, 520) for _ in range(2)]
+    b = [x + rng.integers(-1, 4, 520) for x in a]
+    ra = [load_run(write_run(tmp_path / f"A{k}", a[k])) for k in range(2)]
+    rb = [load_run(write_run(tmp_path / f"B{k}", b[k])) for k in range(2)]
+    res = compare_runs(ra, rb, "steps", "last500")
+    ref = wilcoxon(np.r_[a[0][-500:], a[1][-500:]], np.r_[b[0][-500:], b[1][-500:]])
+    assert res.n == 1000 and res.p_value == pytest.approx(float(ref.pvalue))
+    assert res.statistic == pytest.approx(float(ref.statistic))
+    with pytest.raises(GwtoolError, match="cannot pair seeds: A has 2 run.s. and B has 1"):
+        compare_runs(ra, rb[:1])

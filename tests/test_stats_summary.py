@@ -165,3 +165,13 @@ def test_missing_run_and_bad_config(tmp_path):
     (folder / "config.yaml").write_text("- a list\n")
     with pytest.raises(GwtoolError, match="not a mapping"):
         load_run(folder)
+
+
+def test_markdown_flags_milestones_from_short_windows(tmp_path):
+    targets = ["rare" if i % 25 == 0 else "main" for i in range(200)]
+    rows = summarise([load_run(write_run(tmp_path / "r", [1] * 200, targets=targets))])
+    rare = next(r for r in rows if r["target"] == "rare")
+    assert rare["window"] == 8 and rare["ep95"] == 176  # 8 rare episodes: window 8, full at ordinal 176
+    line = next(l for l in to_markdown(rows).splitlines() if "| rare |" in l)
+    assert "| 176th (w=8) | 176th (w=8) |" in line
+    assert "(w=" not in next(l for l in to_markdown(rows).splitlines() if "| all |" in l)

@@ -52,11 +52,11 @@ def summary(
     from gwtool.stats.summary import display_table, summarise, to_csv, to_markdown
 
     rows = summarise(load_runs(runs), window=window)
-    header, cells = display_table(rows)
+    header, cells = display_table(rows, window)
     _print_table(f"Run summary (success-rate window {window} episodes)", header, cells)
     if out is not None:
         atomic_write_text(out / "summary.csv", to_csv(rows))
-        atomic_write_text(out / "summary.md", to_markdown(rows))
+        atomic_write_text(out / "summary.md", to_markdown(rows, window))
         typer.echo(f"wrote {out / 'summary.csv'} and {out / 'summary.md'}")
 
 
@@ -66,13 +66,17 @@ def compare(
     metric: Metric = typer.Option(Metric.steps, help="steps, time (operating time) or reward per episode."),
     window: Window = typer.Option(Window.last500, help="Episodes compared, episode-aligned."),
     zero_method: ZeroMethod = typer.Option(ZeroMethod.wilcox, help="scipy zero_method for zero differences."),
+    also_a: List[Path] = typer.Option([], "--also-a", help="More seeds of A (paired in order with --also-b)."),
+    also_b: List[Path] = typer.Option([], "--also-b", help="More seeds of B."),
     as_json: bool = typer.Option(False, "--json", help="Print one JSON object."),
 ) -> None:
     """Paired Wilcoxon signed-rank test of A against B (d = A - B), significant at p < 0.001."""
     from gwtool.stats.compare import compare_runs
     from gwtool.stats.runs import load_run
 
-    res = compare_runs(load_run(run_a), load_run(run_b), metric.value, window.value, zero_method.value)
+    runs_a = [load_run(p) for p in [run_a, *also_a]]
+    runs_b = [load_run(p) for p in [run_b, *also_b]]
+    res = compare_runs(runs_a, runs_b, metric.value, window.value, zero_method.value)
     if as_json:
         typer.echo(json.dumps(res.to_json()))
         return
@@ -101,7 +105,7 @@ def plot(
         paths, note = plot_trajectories(run, out, per_phase)
         written += paths
         if note:
-            typer.echo(f"{run.name}: plain background ({note})", err=True)
+            typer.echo(f"{run.name}: {note}", err=True)
     for p in written:
         typer.echo(f"wrote {p}")
 

@@ -3,7 +3,8 @@
 Pairing: episode-aligned. Both runs must have the same number of episodes; the window (e.g. the
 last 500) is cut from each, and the i-th episode of run A's window is paired with the i-th episode
 of run B's window (episode k of A against episode k of B, whatever their targets), failed episodes
-included. Differences are d = A - B.
+included. Several seeds per side pair seed k of A with seed k of B (in the order given) and pool
+the pairs. Differences are d = A - B.
 
 Zero differences and ties follow scipy.stats.wilcoxon: `zero_method="wilcox"` (default, as R's
 wilcox.test and SPSS) drops zero differences before ranking, "pratt" ranks them and then drops
@@ -109,8 +110,16 @@ def paired_values(run_a: Run, run_b: Run, metric: str, window: str) -> tuple[np.
     return run_a.episodes.metric(column)[sl_a], run_b.episodes.metric(column)[sl_b]
 
 
-def compare_runs(run_a: Run, run_b: Run, metric: str = "steps", window: str = "last500",
+def compare_runs(run_a: Run | list[Run], run_b: Run | list[Run], metric: str = "steps", window: str = "last500",
                  zero_method: str = "wilcox", method: str = "auto") -> WilcoxonResult:
-    """Paired Wilcoxon test of `metric` between two runs over `window` (see the module docstring)."""
-    a, b = paired_values(run_a, run_b, metric, window)
+    """Paired Wilcoxon test of `metric` between two runs over `window` (see the module docstring).
+    Lists of runs (seeds) pair seed k of A with seed k of B and pool the pairs of all seeds."""
+    runs_a = run_a if isinstance(run_a, list) else [run_a]
+    runs_b = run_b if isinstance(run_b, list) else [run_b]
+    if len(runs_a) != len(runs_b) or not runs_a:
+        raise GwtoolError(f"cannot pair seeds: A has {len(runs_a)} run(s) and B has {len(runs_b)}; "
+                          "give the same number of runs on each side")
+    pairs = [paired_values(ra, rb, metric, window) for ra, rb in zip(runs_a, runs_b)]
+    a = np.concatenate([p[0] for p in pairs])
+    b = np.concatenate([p[1] for p in pairs])
     return paired_wilcoxon(a, b, zero_method=zero_method, method=method)

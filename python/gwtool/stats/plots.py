@@ -109,12 +109,15 @@ def phantom_background(run: Run) -> tuple[np.ndarray | None, str]:
 
 def plot_trajectories(run: Run, out_dir: str | Path, per_phase: int = 5) -> tuple[list[Path], str]:
     """Figure 5 style: tip paths of early, middle and late episodes over the phantom (or a plain
-    background); returns the files and a note on the background."""
+    background); returns the files (none without trajectory files) and a note for the user."""
     from matplotlib.figure import Figure
 
     files = list_trajectories(run.trajectories_dir)
+    if not files:
+        return [], f"no trajectory files in {run.trajectories_dir}: Figure 5 skipped"
     picks = phase_episodes(files, per_phase)
     mask, note = phantom_background(run)
+    note = f"plain background ({note})" if note else ""
     fig = Figure(figsize=(12, 4.5), layout="constrained")
     axes = fig.subplots(1, 3, sharex=True, sharey=True)
     colors: dict[str, str] = {}

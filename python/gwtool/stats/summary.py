@@ -125,15 +125,17 @@ def _pm(row: dict[str, Any], key: str, digits: int) -> str:
     return f"{m:.{digits}f} ± {s:.{digits}f}" if np.isfinite(s) else f"{m:.{digits}f}"
 
 
-def display_table(rows: list[dict[str, Any]]) -> tuple[list[str], list[list[str]]]:
-    """Header and formatted cells of the Table 2 style view (shared by the rich and Markdown output)."""
+def display_table(rows: list[dict[str, Any]], window: int = DEFAULT_WINDOW) -> tuple[list[str], list[list[str]]]:
+    """Header and formatted cells of the Table 2 style view (shared by the rich and Markdown output);
+    milestones read off a window shorter than `window` (short runs or rare targets) say so: "9th (w=3)"."""
     header = ["Model", "Run", "Target", "Episodes", "Success", "≥95%", "≥99%"]
     header += [f"Steps {w}" for w in SUMMARY_WINDOWS] + [f"Time (s) {w}" for w in SUMMARY_WINDOWS]
     header += ["Reward last100", "Max wall force (N)"]
     cells = []
     for r in rows:
+        short = f" (w={r['window']})" if r["window"] < window else ""
         line = [r["model"], r["run"], r["target"], str(r["episodes"]), f"{100 * r['success_rate']:.1f}%",
-                ordinal(r["ep95"]), ordinal(r["ep99"])]
+                ordinal(r["ep95"]) + short, ordinal(r["ep99"]) + short]
         line += [_pm(r, f"steps_{w}", 1) for w in SUMMARY_WINDOWS]
         line += [_pm(r, f"time_{w}", 2) for w in SUMMARY_WINDOWS]
         line += [_pm(r, "reward_last100", 3), f"{r['max_wall_force_n']:.3f}"]
@@ -141,9 +143,9 @@ def display_table(rows: list[dict[str, Any]]) -> tuple[list[str], list[list[str]
     return header, cells
 
 
-def to_markdown(rows: list[dict[str, Any]]) -> str:
+def to_markdown(rows: list[dict[str, Any]], window: int = DEFAULT_WINDOW) -> str:
     """A Markdown table of the summary (one line per row)."""
-    header, cells = display_table(rows)
+    header, cells = display_table(rows, window)
     lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     lines += ["| " + " | ".join(c.replace("|", "\\|") for c in line) + " |" for line in cells]
     return "\n".join(lines) + "\n"
