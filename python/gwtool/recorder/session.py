@@ -65,7 +65,7 @@ class RecordingSession:
     """Cycles the targets so each gets `episodes_per_target` completed episodes and writes each episode
     the moment it ends, so a crash or a closed browser loses at most the current episode.
 
-    Episodes already in `out_dir` (an interrupted session of the same phantom) count towards the quota.
+    Human episodes already in `out_dir` (an interrupted session of the same phantom) count towards the quota.
     All public methods are thread-safe (the HTTP server calls them from its handler threads)."""
 
     def __init__(
@@ -143,7 +143,7 @@ class RecordingSession:
                     f"not {phantom.id} ({phantom.hash[:12]}); choose another -o",
                     path,
                 )
-            if ep.target in counts:
+            if ep.target in counts and ep.source == "human":  # scripted episodes never fill a human quota
                 counts[ep.target] += 1
         for path in episode_paths(self.out_dir / "aborted") if (self.out_dir / "aborted").is_dir() else []:
             load_episode(path)  # an unreadable or foreign-version file stops us before anything is written
