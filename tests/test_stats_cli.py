@@ -96,12 +96,14 @@ def test_plot_and_motion_commands(tmp_path):
     res = invoke("plot", run, "-o", tmp_path / "fig", "--window", "20")
     assert res.exit_code == 0, res.output
     names = sorted(p.name for p in (tmp_path / "fig").iterdir())
-    assert names == ["learning_curves.png", "learning_curves.svg", "trajectories_P2-s0.png", "trajectories_P2-s0.svg"]
+    assert names == ["learning_curves.png", "learning_curves.svg", "success_by_target.png", "success_by_target.svg",
+                     "trajectories_P2-s0.png", "trajectories_P2-s0.svg"]
     assert "plain background (config names no phantom)" in res.stderr
     bare = write_run(tmp_path / "bare", np.arange(30) + 5)
     res = invoke("plot", bare, "-o", tmp_path / "fig3", "--window", "10")
     assert res.exit_code == 0 and "Figure 5 skipped" in res.stderr
-    assert sorted(p.name for p in (tmp_path / "fig3").iterdir()) == ["learning_curves.png", "learning_curves.svg"]
+    assert sorted(p.name for p in (tmp_path / "fig3").iterdir()) == [
+        "learning_curves.png", "learning_curves.svg", "success_by_target.png", "success_by_target.svg"]
     res = invoke("motion", run, "--json")
     assert res.exit_code == 0, res.output
     out = json.loads(res.stdout)

@@ -11,7 +11,8 @@ import numpy as np
 import pytest
 
 from gwtool.stats.motion import motion_stats
-from gwtool.stats.plots import moving_average, phase_episodes, plot_learning_curves, plot_motion, plot_trajectories
+from gwtool.stats.plots import (moving_average, phase_episodes, plot_learning_curves, plot_motion,
+                                plot_success_by_target, plot_trajectories)
 from gwtool.stats.runs import EPISODE_COLUMNS, load_run, load_runs
 from gwtool.stats.trajectories import load_trajectory
 
@@ -74,6 +75,17 @@ def test_learning_curves_one_line_per_model(tmp_path):
         assert sorted(i for i in ids if i.startswith(f"{panel}-")) == [f"{panel}-P1", f"{panel}-P2"]
 
 
+def test_success_by_target_one_panel_per_model_one_line_per_target(tmp_path):
+    runs = load_runs([write_run(tmp_path / "P1-s0", 250, "P1", 0), write_run(tmp_path / "P1-s1", 240, "P1", 1),
+                      write_run(tmp_path / "P2-s0", 250, "P2", 2)])
+    png, svg = plot_success_by_target(runs, tmp_path / "out", window=50)
+    assert_png(png)
+    ids = svg_ids(svg)
+    assert sum(i.startswith("axes_") for i in ids) == 2
+    assert sorted(i for i in ids if i.startswith("target-")) == [
+        "target-P1-a", "target-P1-b", "target-P2-a", "target-P2-b"]
+
+
 def test_trajectories_on_plain_background_without_phantom(tmp_path):
     run = load_run(write_run(tmp_path / "r", 100, "P2", 0, phantom="no-such-phantom", n_traj=12))
     paths, note = plot_trajectories(run, tmp_path / "out", per_phase=3)
@@ -104,6 +116,9 @@ def test_motion_figure(tmp_path):
     stats = {"P2": motion_stats([load_trajectory(p) for p in sorted((folder / "trajectories").iterdir())])}
     paths = plot_motion(stats, tmp_path / "out")
     assert_png(paths[0])
-    assert sum(i.startswith("axes_") for i in svg_ids(paths[1])) == 2
+    assert sum(i.startswith("axes_") for i in svg_ids(paths[1])) == 2  # zone "all" + commands-before-move
+    stats["P3"] = motion_stats([load_trajectory(p) for p in sorted((folder / "trajectories").iterdir())])
+    stats["P3"].displacement["medial"] = stats["P3"].displacement["all"]
+    assert sum(i.startswith("axes_") for i in svg_ids(plot_motion(stats, tmp_path / "o2")[1])) == 3
     assert stats["P2"].displacement["all"]["F"].sum() + stats["P2"].displacement["all"]["B"].sum() \
         + stats["P2"].displacement["all"]["R"].sum() == 4 * 30

@@ -93,14 +93,14 @@ def plot(
     window: int = typer.Option(100, help="Moving-average window (episodes)."),
     per_phase: int = typer.Option(5, help="Trajectories drawn per phase (early, middle, late)."),
 ) -> None:
-    """Figure 4 (success rate, steps, reward per episode) and Figure 5 (tip trajectories) per run."""
+    """Figure 4 (success rate overall and per target, steps, reward per episode), Figure 5 (tip trajectories)."""
     from rich.progress import track
 
-    from gwtool.stats.plots import plot_learning_curves, plot_trajectories
+    from gwtool.stats.plots import plot_learning_curves, plot_success_by_target, plot_trajectories
     from gwtool.stats.runs import load_runs
 
     loaded = load_runs(runs)
-    written = plot_learning_curves(loaded, out, window)
+    written = plot_learning_curves(loaded, out, window) + plot_success_by_target(loaded, out, window)
     for run in track(loaded, description="trajectory figures"):
         paths, note = plot_trajectories(run, out, per_phase)
         written += paths

@@ -17,7 +17,7 @@ import numpy as np
 from gwtool.fileio import atomic_write_bytes
 from gwtool.stats.motion import DISPLACEMENT_BINS, WAIT_BINS, ALL_ZONES, MotionStats
 from gwtool.stats.runs import Run, group_runs, run_phantom
-from gwtool.stats.success import DEFAULT_WINDOW, moving_success_rate
+from gwtool.stats.success import DEFAULT_WINDOW, moving_success_rate, seed_mean_rate
 from gwtool.stats.trajectories import COMMANDS, Trajectory, list_trajectories, load_trajectory
 
 PHASES = ("early", "middle", "late")
@@ -89,6 +89,31 @@ def plot_learning_curves(runs: list[Run], out_dir: str | Path, window: int = DEF
     return _save(fig, out_dir, "learning_curves")
 
 
+def plot_success_by_target(runs: list[Run], out_dir: str | Path, window: int = DEFAULT_WINDOW) -> list[Path]:
+    """Figure 4 per target: one panel per model, one moving success-rate line per target (seed mean;
+    each target's window runs over its own episodes, as the summary's milestones)."""
+    from matplotlib.figure import Figure
+
+    groups = group_runs(runs)
+    fig = Figure(figsize=(8, 2.8 * len(groups) + 0.6), layout="constrained")
+    axes = np.atleast_1d(fig.subplots(len(groups), 1, sharex=True, squeeze=False)[:, 0])
+    for ax, (model, members) in zip(axes, groups.items()):
+        n = min(len(r.episodes) for r in members)
+        targets = list(dict.fromkeys(t for r in members for t in r.episodes.targets))
+        for target in targets:
+            rate, w = seed_mean_rate([r.episodes.success for r in members],
+                                     [r.episodes.target == target for r in members], window)
+            ax.plot(np.arange(1, n + 1), 100 * rate, label=f"{target} (w={w})",
+                    gid=f"target-{safe_name(model)}-{safe_name(target)}")
+        ax.set_title(f"{model} ({len(members)} seed{'s' if len(members) > 1 else ''})")
+        ax.set_ylabel("Success rate (%)")
+        ax.set_ylim(-2, 102)
+        ax.grid(alpha=0.3)
+        ax.legend(loc="lower right", fontsize=8)
+    axes[-1].set_xlabel("Episode")
+    return _save(fig, Path(out_dir), "success_by_target")
+
+
 def phase_episodes(trajectory_files: list[Path], per_phase: int = 5) -> dict[str, list[Path]]:
     """Up to `per_phase` trajectory files at the start, the middle and the end of the run."""
     n = len(trajectory_files)
@@ -147,30 +172,37 @@ def plot_trajectories(run: Run, out_dir: str | Path, per_phase: int = 5) -> tupl
 
 
 def plot_motion(stats: dict[str, MotionStats], out_dir: str | Path) -> list[Path]:
-    """Figure 6c/d: share of commands per displacement bin (per command, all zones) and the number
-    of commands before the tip moves, one bar group per model."""
+    """Figure 6c per zone (share of commands per displacement bin, per command, one bar per model)
+    and Figure 6d (number of commands before the tip moves, pooled over command types)."""
     from matplotlib.figure import Figure
 
-    fig = Figure(figsize=(11, 4.5), layout="constrained")
-    ax_c, ax_d = fig.subplots(1, 2)
     models = list(stats)
+    zones = list(dict.fromkeys(z for st in stats.values() for z in st.displacement))
+    fig = Figure(figsize=(4.2 * (len(zones) + 1), 4.5), layout="constrained")
+    axes = fig.subplots(1, len(zones) + 1, squeeze=False)[0]
     width = 0.8 / max(1, len(models))
+    x = np.arange(len(COMMANDS))
+    for ax, zone in zip(axes, zones):
+        for m_i, model in enumerate(models):
+            table = stats[model].displacement.get(zone, {})
+            bottom = np.zeros(len(COMMANDS))
+            for b_i, b in enumerate(DISPLACEMENT_BINS):
+                share = np.array([table[c][b_i] / max(1, table[c].sum()) if c in table else 0.0 for c in COMMANDS])
+                ax.bar(x + m_i * width, 100 * share, width, bottom=100 * bottom, color=f"C{b_i}",
+                       edgecolor="white", linewidth=0.5, label=f"{b} px" if m_i == 0 else None)
+                bottom += share
+        ticks = [f"{c}" if len(models) == 1 else f"{c}\n" + "/".join(models) for c in COMMANDS]
+        ax.set_xticks(x + 0.4 - width / 2, ticks)
+        ax.set_ylabel("Commands (%)")
+        ax.set_title(f"Tip displacement per command: {zone}")
+    axes[0].legend(fontsize=8)
+    ax_d = axes[-1]
     for m_i, model in enumerate(models):
-        table = stats[model].displacement.get(ALL_ZONES, {})
-        bottom = np.zeros(len(COMMANDS))
-        for b_i, b in enumerate(DISPLACEMENT_BINS):
-            share = np.array([table[c][b_i] / max(1, table[c].sum()) if c in table else 0.0 for c in COMMANDS])
-            ax_c.bar(np.arange(len(COMMANDS)) + m_i * width, 100 * share, width, bottom=100 * bottom,
-                     color=f"C{b_i}", label=f"{b} px" if m_i == 0 else None)
-            bottom += share
         waits = sum((stats[model].waits.get(c, np.zeros(len(WAIT_BINS))) for c in COMMANDS), np.zeros(len(WAIT_BINS)))
         ax_d.bar(np.arange(len(WAIT_BINS)) + m_i * width, waits, width, label=model)
-    ax_c.set_xticks(np.arange(len(COMMANDS)) + 0.4 - width / 2, COMMANDS)
-    ax_c.set_ylabel("Commands (%)")
-    ax_c.set_title("Visible tip displacement per command")
-    ax_c.legend(fontsize=8)
     ax_d.set_xticks(np.arange(len(WAIT_BINS)) + 0.4 - width / 2, WAIT_BINS)
     ax_d.set_xlabel("Commands until the tip moves")
     ax_d.set_ylabel("Moves")
+    ax_d.set_title(f"Commands before moving (deadband {stats[models[0]].deadband:g} px)" if models else "")
     ax_d.legend(fontsize=8)
     return _save(fig, Path(out_dir), "motion")

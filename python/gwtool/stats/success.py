@@ -42,3 +42,19 @@ def first_reaching(rate: np.ndarray, threshold: float) -> int | None:
     rate = np.asarray(rate, dtype=float)
     hit = np.flatnonzero(np.nan_to_num(rate, nan=-1.0) >= threshold - 1e-12)
     return int(hit[0]) + 1 if len(hit) else None
+
+
+def seed_mean_rate(successes: list[np.ndarray], masks: list[np.ndarray] | None = None,
+                   window: int = DEFAULT_WINDOW) -> tuple[np.ndarray, int]:
+    """Episode-wise mean over seeds of the moving success rate (runs truncated to the shortest;
+    one shared window: min(window, fewest selected episodes of any seed)); NaN until every seed's
+    window is full."""
+    n = min(len(s) for s in successes)
+    if masks is None:
+        masks = [np.ones(n, bool)] * len(successes)
+    masks = [np.asarray(m, bool)[:n] for m in masks]
+    w = min([window] + [int(m.sum()) for m in masks])
+    if w == 0:
+        return np.full(n, np.nan), 0
+    rates = np.vstack([moving_success_rate(np.asarray(s, bool)[:n], w, m)[0] for s, m in zip(successes, masks)])
+    return rates.mean(axis=0), w

@@ -21,7 +21,7 @@ import numpy as np
 
 from gwtool.errors import GwtoolError
 from gwtool.stats.runs import Run, group_runs
-from gwtool.stats.success import DEFAULT_WINDOW, first_reaching, moving_success_rate
+from gwtool.stats.success import DEFAULT_WINDOW, first_reaching, seed_mean_rate
 from gwtool.stats.windows import window_slice
 
 SUMMARY_WINDOWS = ("first100", "last100", "last500")
@@ -53,14 +53,9 @@ def _window_values(runs: list[Run], window: str, column: str, target: str) -> np
 
 def _milestones(runs: list[Run], target: str, window: int) -> tuple[dict[str, int | None], int]:
     """Milestones of the seed-averaged moving success rate (one run: its own rate)."""
-    n = min(len(r.episodes) for r in runs)
-    masks = [np.ones(n, bool) if target == ALL_TARGETS else r.episodes.target[:n] == target for r in runs]
-    w = min([window] + [int(m.sum()) for m in masks])
-    if w == 0:
-        return {k: None for k in THRESHOLDS}, 0
-    rates = np.vstack([moving_success_rate(r.episodes.success[:n], w, m)[0] for r, m in zip(runs, masks)])
-    mean_rate = rates.mean(axis=0)
-    return {k: first_reaching(mean_rate, thr) for k, thr in THRESHOLDS.items()}, w
+    masks = None if target == ALL_TARGETS else [r.episodes.target == target for r in runs]
+    rate, w = seed_mean_rate([r.episodes.success for r in runs], masks, window)
+    return {k: (first_reaching(rate, thr) if w else None) for k, thr in THRESHOLDS.items()}, w
 
 
 def _row(model: str, run_label: str, runs: list[Run], target: str, window: int) -> dict[str, Any]:
