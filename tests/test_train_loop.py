@@ -277,3 +277,23 @@ def test_checkpoint_mismatch_exits_2_through_cli(tmp_path):
     bad.write_text("episodes: many\n")
     res = CliRunner().invoke(app, ["train", "--config", str(bad)])
     assert res.exit_code == 2 and "field 'episodes'" in res.output and str(bad) in res.output
+
+
+def test_finished_run_extended_by_resume(tmp_path):
+    train(tiny(episodes=3), tmp_path / "r", progress=False)
+    more = train(None, tmp_path / "r", resume=True, episodes=5, progress=False)
+    assert more.counters.episode == 5 and more.counters.phase == "done"
+    assert [int(r["episode"]) for r in rows(tmp_path / "r" / "episodes.csv")] == [1, 2, 3, 4, 5]
+    from gwtool.train.config import load_config
+
+    assert load_config(tmp_path / "r" / "config.yaml").episodes == 5
+
+
+def test_init_of_another_observation_spec_rejected(tmp_path):
+    from gwtool.agent import AgentConfig, RainbowAgent
+
+    other = RainbowAgent(AgentConfig(hidden=32, buffer_size=100), obs_shape=(4, 64, 64), with_replay=False)
+    path = other.save(tmp_path / "other.pt", extra={"phantom": TOY, "phantom_hash": ""})
+    with pytest.raises(GwtoolError, match="observation"):
+        train(tiny(init=str(path)), tmp_path / "r", progress=False)
+    assert not (tmp_path / "r").exists()

@@ -108,6 +108,8 @@ class Trainer:
         self.writer = None
         if resume:
             self._load_checkpoint()
+            if self.counters.phase == "done" and self.counters.episode < cfg.episodes:
+                self.counters.phase = "train"  # a finished run extended with --episodes
             self.log = EpisodeLog.read(folder.episodes, self.counters.episode)
             self._window.extend(bool(int(r["success"])) for r in self.log.rows[-SUCCESS_WINDOW:])
         else:
