@@ -33,6 +33,7 @@ def test_hand_computed_exact_cases():
     assert res.p_value == pytest.approx(28 / 64)
     assert res.effect_size == pytest.approx(9 / 21) and res.median_difference == pytest.approx(2.5)
     assert not res.significant and res.n == 6
+    assert (res.mean_a, res.mean_b, res.sd_b) == (1.5, 0.0, 0.0) and res.sd_a == pytest.approx(np.sqrt(77.5 / 5))
 
 
 def test_ties_and_zeros_against_hand_normal_approximation():

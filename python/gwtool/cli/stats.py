@@ -80,8 +80,10 @@ def compare(
     if as_json:
         typer.echo(json.dumps(res.to_json()))
         return
-    header = ["n", "non-zero", "statistic", "R+", "R-", "p-value", "median diff (A-B)", "effect size r", "p < 0.001"]
-    cells = [[str(res.n), str(res.n_nonzero), f"{res.statistic:g}", f"{res.r_plus:g}", f"{res.r_minus:g}",
+    header = ["n", "A mean ± sd", "B mean ± sd", "non-zero", "statistic", "R+", "R-", "p-value",
+              "median diff (A-B)", "effect size r", "p < 0.001"]
+    cells = [[str(res.n), f"{res.mean_a:.2f} ± {res.sd_a:.2f}", f"{res.mean_b:.2f} ± {res.sd_b:.2f}",
+              str(res.n_nonzero), f"{res.statistic:g}", f"{res.r_plus:g}", f"{res.r_minus:g}",
               f"{res.p_value:.3g}", f"{res.median_difference:g}", f"{res.effect_size:.3f}",
               "yes" if res.significant else "no"]]
     _print_table(f"Wilcoxon signed-rank, {metric.value}, {window.value}: {run_a} vs {run_b}", header, cells)

@@ -15,7 +15,8 @@ exhaustive permutation for n <= 13 with them, and the tie-corrected normal appro
 Reported: n (pairs), n_nonzero, the statistic (two-sided: min(R+, R-)), R+ and R-, the p-value,
 the median of the paired differences, and the matched-pairs rank-biserial correlation
 r = (R+ - R-) / (R+ + R-) (Kerby 2014) over the ranks scipy uses (for zsplit the zero ranks count
-half to each sign), in [-1, 1], positive when A tends to be larger than B.
+half to each sign), in [-1, 1], positive when A tends to be larger than B; and mean +- sd (ddof=1)
+of each side, as the paper quotes them ("80.1 +- 41.3 vs. 67.7 +- 28.3, p < 0.0001").
 """
 
 from __future__ import annotations
@@ -49,6 +50,10 @@ class WilcoxonResult:
     significant: bool
     zero_method: str
     method: str
+    mean_a: float
+    sd_a: float
+    mean_b: float
+    sd_b: float
 
     def to_json(self) -> dict:
         return asdict(self)
@@ -93,6 +98,7 @@ def paired_wilcoxon(a: np.ndarray, b: np.ndarray, *, zero_method: str = "wilcox"
         n=len(diff), n_nonzero=n_nonzero, statistic=float(res.statistic), r_plus=r_plus, r_minus=r_minus,
         p_value=p, median_difference=float(np.median(diff)), effect_size=r,
         significant=bool(p < alpha), zero_method=zero_method, method=method,
+        mean_a=float(a.mean()), sd_a=float(a.std(ddof=1)), mean_b=float(b.mean()), sd_b=float(b.std(ddof=1)),
     )
 
 
