@@ -297,3 +297,25 @@ def test_init_of_another_observation_spec_rejected(tmp_path):
     with pytest.raises(GwtoolError, match="observation"):
         train(tiny(init=str(path)), tmp_path / "r", progress=False)
     assert not (tmp_path / "r").exists()
+
+
+def test_tensorboard_scalars(tmp_path):
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    demos = tmp_path / "demos"
+    _write_demos(demos, 2)
+    train(tiny(preset="P1", demos=str(demos), episodes=4, yaml={"log_every": 5}), tmp_path / "r", progress=False)
+    acc = EventAccumulator(str(tmp_path / "r" / "tb"))
+    acc.Reload()
+    tags = set(acc.Tags()["scalars"])
+    for phase in ("pretrain", "train"):
+        for term in ("ce_1", "ce_n", "margin", "mean_q", "priority", "max_priority", "beta"):
+            assert f"{phase}/{term}" in tags
+    layers = {"value_hidden", "value_out", "adv_hidden", "adv_out"}
+    assert {f"noise/{n}" for n in layers} <= tags
+    assert {"episode/success_rate", "episode/steps", "episode/updates_per_s"} <= tags
+    pre = acc.Scalars("pretrain/margin")
+    assert [e.step for e in pre] == [5, 10, 15, 20]  # 20 pre-training updates, a point per 5
+    # the margin loss is on demonstration rows only: positive in pre-training (all rows are demos)
+    assert all(e.value > 0 for e in pre)
+    assert len(acc.Scalars("episode/steps")) == 4

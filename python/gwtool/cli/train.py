@@ -96,6 +96,7 @@ def register(app: typer.Typer, phantom_app: typer.Typer | None = None, demo_app:
         stage: str = typer.Option(..., help="proximal | medial | distal."),
         episodes: int = typer.Option(100, help="Evaluation episodes."),
         seed: int = typer.Option(0, help="Random seed."),
+        max_steps: int = typer.Option(500, help="Step limit per episode (paper: 500)."),
         out: Optional[Path] = typer.Option(None, help="Output folder (default: eval-<stage> beside the model)."),
         progress: bool = typer.Option(True, help="Show a progress bar."),
     ) -> None:
@@ -103,5 +104,6 @@ def register(app: typer.Typer, phantom_app: typer.Typer | None = None, demo_app:
         from gwtool.train.evaluate import evaluate
 
         out = out or model.parent / f"eval-{stage}"
-        summary = evaluate(model, out, phantom=phantom, stage=stage, episodes=episodes, seed=seed, progress=progress)
+        summary = evaluate(model, out, phantom=phantom, stage=stage, episodes=episodes, seed=seed, max_steps=max_steps,
+                           progress=progress)
         typer.echo(summary.text())

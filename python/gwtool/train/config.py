@@ -67,6 +67,7 @@ class RunConfig(BaseModel):
     demos: str | None = None  # folder of demonstration episodes (DQfD, HD)
     checkpoint_every: int = Field(50, ge=1)  # episodes between resumable checkpoints
     trajectory_every: int = Field(10, ge=1)  # write the tip trajectory of every k-th episode
+    log_every: int = Field(100, ge=1)  # updates averaged into one TensorBoard point of the loss terms
     threads: int = Field(1, ge=1)  # torch intra-op threads (two collapse on a busy 2-core CPU)
     env_id: str = "gwtool/Guidewire-v0"
     env: dict[str, Any] = Field(default_factory=dict)  # gwtool.env.EnvConfig overrides (or kwargs of env_id)

@@ -39,7 +39,6 @@ CHECKPOINT_FORMAT = "gwtool-train-state"
 CHECKPOINT_VERSION = 1
 SUCCESS_WINDOW = 100  # moving success rate over the last 100 episodes (Table 2's thresholds)
 PLANNED_STEPS_PER_EPISODE = 150  # beta anneals over episodes x this (paper P2: ~165 early, ~63 late)
-LOG_EVERY = 100  # updates between TensorBoard loss scalars (means over the window)
 
 
 class _Interrupted(Exception):
@@ -62,7 +61,6 @@ class Counters:
     train_steps: int = 0  # environment steps after the fill (updates every update_every of them)
     updates: int = 0  # gradient updates after the fill
     interrupted_episodes: int = 0
-    log_step: int = 0
 
 
 @dataclass
@@ -123,7 +121,7 @@ class Trainer:
         from torch.utils.tensorboard import SummaryWriter
 
         t0 = time.perf_counter()
-        self.writer = SummaryWriter(str(self.folder.tb), purge_step=self.counters.log_step or None)
+        self.writer = SummaryWriter(str(self.folder.tb))
         previous = _install_sigint(self._on_sigint)
         interrupted = False
         try:
@@ -196,6 +194,8 @@ class Trainer:
             self.counters.pretrain_updates += 1
             self._record("pretrain", stats)
             self.bar.advance(task, 1)
+        if self._stats:
+            self._flush_stats("pretrain")
 
     def _fill(self) -> None:
         """Initial replay fill of exactly fill.steps transitions; the last fill episode is cut (truncated)."""
@@ -235,8 +235,9 @@ class Trainer:
         def after_step() -> None:
             self.counters.train_steps += 1
             if self.counters.train_steps % every == 0:
-                self._record("train", self.agent.update())
+                stats = self.agent.update()
                 self.counters.updates += 1
+                self._record("train", stats)
 
         while self.counters.episode < cfg.episodes:
             self._check_stop()
@@ -293,16 +294,17 @@ class Trainer:
     def _record(self, phase: str, stats: dict[str, float]) -> None:
         for key, value in stats.items():
             self._stats.setdefault(key, []).append(float(value))
-        if len(next(iter(self._stats.values()), [])) >= LOG_EVERY:
+        if len(next(iter(self._stats.values()), [])) >= self.cfg.log_every:
             self._flush_stats(phase)
 
     def _flush_stats(self, phase: str) -> None:
-        self.counters.log_step += 1
-        step = self.counters.log_step
+        """Means over the last `log_every` updates; x axis: pre-training updates, or updates after the fill."""
+        step = self.counters.pretrain_updates if phase == "pretrain" else self.counters.updates
         for key, values in self._stats.items():
             self.writer.add_scalar(f"{phase}/{key}", float(np.mean(values)), step)
         for name, scale in self.agent.noise_scales().items():
             self.writer.add_scalar(name, scale, step)
+        self.writer.add_scalar(f"{phase}/max_priority", float(self.agent.replay.max_priority), step)
         self._stats = {}
 
     def _log_episode(self, row: dict[str, Any], updates_per_s: float) -> None:

@@ -1,0 +1,108 @@
+"""Training and evaluation on the real GuidewireEnv (lad2d): a tiny P2 run, an M3-style mixed fill from
+its model, greedy evaluation through the CLI. Small unless GWTOOL_FULL=1."""
+
+from __future__ import annotations
+
+import csv
+import os
+
+import numpy as np
+import pytest
+import torch
+
+pytest.importorskip("gwtool._rodsim")
+
+from gwtool.errors import GwtoolError  # noqa: E402
+from gwtool.train.loop import train  # noqa: E402
+from gwtool.train.presets import compose_config  # noqa: E402
+
+pytestmark = pytest.mark.slow
+torch.set_num_threads(1)
+FULL = os.environ.get("GWTOOL_FULL") == "1"
+AGENT = {"buffer_size": 20_000 if FULL else 3000, "hidden": 512 if FULL else 32, "batch_size": 32 if FULL else 8}
+EPISODES = 20 if FULL else 2
+MAX_STEPS = 500 if FULL else 25
+FILL = 1000 if FULL else 30
+
+
+def rows(path):
+    with open(path, newline="") as fh:
+        return list(csv.DictReader(fh))
+
+
+@pytest.fixture(scope="module")
+def p2_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("gw") / "P2"
+    cfg = compose_config("P2", {"agent": AGENT, "trajectory_every": 1}, episodes=EPISODES, max_steps=MAX_STEPS,
+                         fill_steps=FILL, seed=3)
+    result = train(cfg, out, progress=False)
+    return out, result
+
+
+def test_tiny_p2_run_on_guidewire_env(p2_run):
+    from gwtool.agent import read_checkpoint
+    from gwtool.phantom import Phantom
+
+    out, result = p2_run
+    ph = Phantom.load("lad2d")
+    c = result.counters
+    assert c.fill_steps == c.fill_wra_steps == FILL and c.episode == EPISODES
+    table = rows(out / "episodes.csv")
+    assert len(table) == EPISODES
+    for r in table:
+        assert r["target"] in ph.stages["proximal"]
+        steps = int(r["steps"])
+        assert 1 <= steps <= MAX_STEPS
+        assert float(r["operating_time_s"]) == pytest.approx(0.1 * steps, rel=1e-6)  # 0.1 s per command
+        assert r["terminal_reason"] in ("goal", "terminal_signal", "max_steps", "sim_error")
+        assert (r["success"] == "1") == (r["terminal_reason"] == "goal")
+        assert float(r["max_wall_force_n"]) >= 0.0
+    traj = np.load(out / "trajectories" / "episode_00001.npz")
+    t = int(table[0]["steps"])
+    assert traj["tip_px"].shape == (t + 1, 2) and traj["actions"].shape == (t,)
+    assert str(traj["target"]) == table[0]["target"]
+    assert set(traj["zone"].tolist()) <= {"proximal", "medial", "distal"}
+    meta = read_checkpoint(out / "model.pt")["meta"]
+    assert (meta["phantom"], meta["phantom_hash"], meta["stage"], meta["model"]) == ("lad2d", ph.hash, "proximal", "P2")
+
+
+def test_same_seed_same_episodes_on_guidewire_env(p2_run, tmp_path):
+    out, _ = p2_run
+    cfg = compose_config("P2", {"agent": AGENT, "trajectory_every": 1}, episodes=EPISODES, max_steps=MAX_STEPS,
+                         fill_steps=FILL, seed=3)
+    train(cfg, tmp_path / "again", progress=False)
+    strip = (lambda t: [{k: v for k, v in r.items() if k != "wall_time_s"} for r in t])
+    assert strip(rows(tmp_path / "again" / "episodes.csv")) == strip(rows(out / "episodes.csv"))
+
+
+def test_m3_mixed_fill_from_p2_model(p2_run, tmp_path):
+    out, _ = p2_run
+    cfg = compose_config("M3", {"agent": AGENT}, init=str(out / "model.pt"), episodes=1, max_steps=MAX_STEPS,
+                         fill_steps=FILL, seed=1)
+    result = train(cfg, tmp_path / "M3", progress=False)
+    c = result.counters
+    assert c.fill_policy_steps + c.fill_wra_steps == FILL
+    assert c.fill_policy_steps > 0  # the tip starts in the proximal zone, where P2's policy acts
+
+
+def test_eval_cli_on_guidewire_env(p2_run, tmp_path):
+    from typer.testing import CliRunner
+
+    from gwtool.cli.main import app
+
+    out, _ = p2_run
+    res = CliRunner().invoke(app, ["eval", str(out / "model.pt"), "--phantom", "lad2d", "--stage", "proximal",
+                                   "--episodes", "1", "--max-steps", str(MAX_STEPS), "--out", str(tmp_path / "ev"), "--no-progress"])
+    assert res.exit_code == 0, res.output
+    assert "success" in res.output
+    assert len(rows(tmp_path / "ev" / "episodes.csv")) == 1
+
+
+def test_model_of_another_phantom_rejected_on_lad2d(tmp_path):
+    from gwtool.agent import AgentConfig, RainbowAgent
+    from gwtool.train.evaluate import evaluate
+
+    agent = RainbowAgent(AgentConfig(hidden=32, buffer_size=100), with_replay=False)
+    path = agent.save(tmp_path / "m.pt", extra={"phantom": "rca3d", "phantom_hash": "x"})
+    with pytest.raises(GwtoolError, match="trained on phantom 'rca3d', not 'lad2d'"):
+        evaluate(path, tmp_path / "ev", phantom="lad2d", stage="proximal", episodes=1, progress=False)
