@@ -140,7 +140,10 @@ def centreline_graph(mask: np.ndarray, radius: np.ndarray | None = None, params:
             wgt = np.clip(np.minimum(np.arange(len(poly)), np.arange(len(poly))[::-1]) / (2 * sig), 0, 1)[:, None]
             poly = poly * (1 - wgt) + sm * wgt
         poly = resample_polyline(poly, 1.0)
-        d.update(polyline=poly, start=u, length_px=_length(poly), radii=_sample(radius, poly))
+        radii = _sample(radius, poly)
+        if len(radii) > 4 and p.smooth_sigma_px > 0:  # the wall noise is pixel-scale, the lumen varies slowly
+            radii = gaussian_filter1d(radii, min(p.smooth_sigma_px, len(radii) / 6), mode="nearest")
+        d.update(polyline=poly, start=u, length_px=_length(poly), radii=radii)
     for n in g:
         g.nodes[n]["radius"] = r_at(n)
     mapping = {n: i for i, n in enumerate(sorted(g))}

@@ -60,3 +60,35 @@ def coverage_from_supersampled(mask_ss: np.ndarray, supersample: int) -> np.ndar
     """Area fraction of lumen per output pixel from a supersampled {0,1} mask."""
     h, w = mask_ss.shape[0] // supersample, mask_ss.shape[1] // supersample
     return mask_ss[: h * supersample, : w * supersample].reshape(h, supersample, w, supersample).mean(axis=(1, 3))
+
+
+def render_variant(coverage: np.ndarray, kind: str, seed: int = 0) -> np.ndarray:
+    """Test/demo renderings of one lumen: mask | photo | grey | inverted (bright vessels, 16 bit) | angiogram.
+
+    `photo` is the colour camera look; `grey` the same in luminance with stronger vignetting and noise;
+    `inverted` bright vessels on a dark, unevenly lit background as uint16; `angiogram` dark contrast-
+    filled vessels on a noisy grey X-ray-like background.
+    """
+    import cv2
+
+    rng = np.random.default_rng(seed)
+    h, w = coverage.shape
+    yy, xx = np.mgrid[0:h, 0:w] / max(h, w)
+    if kind == "mask":
+        return ((coverage >= 0.5) * 255).astype(np.uint8)
+    if kind == "photo":
+        return render_photo(coverage, seed=seed)
+    if kind == "grey":
+        rgb = render_photo(coverage, PhotoStyle(light_falloff=0.6, noise_sigma=0.03), seed=seed).astype(np.float32)
+        return (rgb @ np.array([0.299, 0.587, 0.114], np.float32) + 0.5).astype(np.uint8)
+    if kind == "inverted":
+        light = 0.5 + 0.5 * np.exp(-((xx - 0.7) ** 2 + (yy - 0.6) ** 2) / 0.3)
+        img = (0.08 + 0.55 * cv2.GaussianBlur(coverage.astype(np.float32), (0, 0), 0.8)) * light
+        img = img + rng.normal(0, 0.02, img.shape)
+        return (np.clip(img, 0, 1) * 65535 + 0.5).astype(np.uint16)
+    if kind == "angiogram":
+        bg = 0.6 + 0.15 * cv2.GaussianBlur(rng.normal(0, 1, (h, w)).astype(np.float32), (0, 0), 25.0) * 8
+        img = bg * (1 - 0.45 * cv2.GaussianBlur(coverage.astype(np.float32), (0, 0), 1.0)) * (1 - 0.3 * xx)
+        img = img + rng.normal(0, 0.04, img.shape)
+        return (np.clip(img, 0, 1) * 255 + 0.5).astype(np.uint8)
+    raise ValueError(f"unknown rendering kind {kind!r}")

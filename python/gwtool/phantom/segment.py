@@ -24,7 +24,8 @@ class SegmentParams:
     polarity: str = "auto"  # auto | dark (vessels darker than background) | bright
     smooth_sigma_px: float = 1.0
     background_sigma_frac: float = 1 / 12  # illumination scale as a fraction of the larger side
-    hysteresis_low: float = 0.6  # low threshold as a fraction of Otsu's
+    closing_frac: float = 1 / 30  # closing radius for the first background, as a fraction of the larger side
+    hysteresis_low: float = 0.6  # low threshold, as a fraction of the way from background to the edge level
     min_object_px: int = 30
     max_hole_frac: float = 0.001  # holes (reflections) up to this fraction of the image are filled
     min_component_frac: float = 0.02  # other components above this fraction of the kept one are warned about
@@ -55,11 +56,34 @@ def _polarity(g: np.ndarray, sigma: float) -> str:
     return "dark" if skew(d.ravel()) < 0 else "bright"
 
 
-def _vessel_signal(g: np.ndarray, sigma: float) -> np.ndarray:
-    """Illumination-free vessel contrast in [0, 1] for dark vessels: 1 - image / background."""
+def _closing_background(g: np.ndarray, frac: float) -> np.ndarray:
+    """Background under thin dark structures: a grey closing wider than any vessel, then blurred.
+
+    Broad dark regions (vignetting, shadows) survive the closing and so stay background.
+    """
     import cv2
 
-    fg = g < _otsu(g)
+    h, w = g.shape
+    f = max(1, int(np.ceil(max(h, w) / 800)))
+    small = cv2.resize(g, (w // f, h // f), interpolation=cv2.INTER_AREA) if f > 1 else g
+    r = max(8, int(round(frac * max(small.shape))))
+    k = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * r + 1, 2 * r + 1))
+    bg = cv2.GaussianBlur(cv2.morphologyEx(small, cv2.MORPH_CLOSE, k, borderType=cv2.BORDER_REFLECT), (0, 0), r / 2)
+    return cv2.resize(bg, (w, h), interpolation=cv2.INTER_LINEAR) if f > 1 else bg
+
+
+def _vessel_signal(g: np.ndarray, sigma: float, closing_frac: float) -> np.ndarray:
+    """Illumination-free vessel contrast in [0, 1] for dark vessels: 1 - image / background.
+
+    The first vessel estimate comes from a closing (a black top-hat); the background is then
+    re-estimated by normalised convolution over the non-vessel pixels, twice.
+    """
+    import cv2
+
+    s = np.clip(1.0 - g / np.maximum(_closing_background(g, closing_frac), 1e-3), 0.0, 1.0)
+    if s.max() - s.min() < 1e-6:
+        return s
+    fg = s > _otsu(s)
     for _ in range(2):
         w = (~cv2.dilate(fg.astype(np.uint8), np.ones((5, 5), np.uint8)).astype(bool)).astype(np.float32)
         num = cv2.GaussianBlur(g * w, (0, 0), sigma)
@@ -104,7 +128,7 @@ def segment_lumen(image: np.ndarray, entry_px: tuple[float, float] | None = None
     for name, ch in channels.items():
         g = cv2.GaussianBlur(np.ascontiguousarray(ch, np.float32), (0, 0), p.smooth_sigma_px)
         pol = _polarity(g, sigma_bg) if p.polarity == "auto" else p.polarity
-        s = _vessel_signal(g if pol == "dark" else 1.0 - g, sigma_bg)
+        s = _vessel_signal(g if pol == "dark" else 1.0 - g, sigma_bg, p.closing_frac)
         if s.max() - s.min() < 1e-6:
             continue
         sep = _separation(s)
@@ -113,8 +137,11 @@ def segment_lumen(image: np.ndarray, entry_px: tuple[float, float] | None = None
     if best is None:
         raise GwtoolError("no vessel found (no contrast after illumination correction)", path)
     _, channel, polarity, s = best
-    t = _otsu(s)
-    mask = apply_hysteresis_threshold(s, p.hysteresis_low * t, t)
+    # Half-way between the background and vessel levels (Otsu classes): an unbiased edge for blurred walls.
+    t0 = _otsu(s)
+    lo_level, hi_level = float(np.median(s[s < t0])), float(np.median(s[s >= t0]))
+    t = 0.5 * (lo_level + hi_level)
+    mask = apply_hysteresis_threshold(s, lo_level + p.hysteresis_low * (t - lo_level), t)
     mask = ndi.binary_opening(mask, structure=np.ones((3, 3), bool))
     mask = remove_small_objects(mask, max_size=p.min_object_px)
     mask = remove_small_holes(mask, max_size=max(64, int(p.max_hole_frac * h * w)))
