@@ -159,6 +159,9 @@ def test_every_error_exits_2_with_one_line(pair, tmp_path):
     _error(invoke("motion", traj), "tip_px has shape (4, 2), expected (2, 2)", "episode_00002.npz")
     _error(invoke("summary", ra, "--window", "0"), "window must be >= 1")
     _error(invoke("compare", ra, rb, "--also-a", short), "cannot pair seeds: A has 2 run(s) and B has 1")
+    (tmp_path / "afile").write_text("x")
+    _error(invoke("summary", ra, "-o", tmp_path / "afile"), "output path exists and is not a folder")
+    _error(invoke("plot", ra, "-o", tmp_path / "afile"), "output path exists and is not a folder")
     usage = invoke("compare", ra, rb, "--metric", "speed")
     assert usage.exit_code == 2
 

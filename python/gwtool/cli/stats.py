@@ -41,6 +41,19 @@ def _print_table(title: str, header: list[str], cells: list[list[str]]) -> None:
     Console(width=max(120, 14 * len(header))).print(table)
 
 
+def _out_dir(out: Path) -> Path:
+    """The output folder, created if needed; a file in its place is a user error."""
+    from gwtool.errors import GwtoolError
+
+    if out.exists() and not out.is_dir():
+        raise GwtoolError("output path exists and is not a folder", out)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise GwtoolError(f"cannot create output folder ({exc.strerror})", out) from None
+    return out
+
+
 def summary(
     runs: List[Path] = typer.Argument(..., help="Run folders or episodes.csv files."),
     out: Optional[Path] = typer.Option(None, "-o", "--out", help="Folder for summary.csv and summary.md."),
@@ -55,6 +68,7 @@ def summary(
     header, cells = display_table(rows, window)
     _print_table(f"Run summary (success-rate window {window} episodes)", header, cells)
     if out is not None:
+        out = _out_dir(out)
         atomic_write_text(out / "summary.csv", to_csv(rows))
         atomic_write_text(out / "summary.md", to_markdown(rows, window))
         typer.echo(f"wrote {out / 'summary.csv'} and {out / 'summary.md'}")
@@ -102,6 +116,7 @@ def plot(
     from gwtool.stats.runs import load_runs
 
     loaded = load_runs(runs)
+    out = _out_dir(out)
     written = plot_learning_curves(loaded, out, window) + plot_success_by_target(loaded, out, window)
     for run in track(loaded, description="trajectory figures"):
         paths, note = plot_trajectories(run, out, per_phase)
@@ -141,6 +156,7 @@ def motion(
     if out is not None:
         from gwtool.stats.summary import to_csv
 
+        out = _out_dir(out)
         atomic_write_text(out / "motion_displacement.csv", to_csv(rows))
         atomic_write_text(out / "motion_commands_before_move.csv", to_csv(waits))
         for p in plot_motion(stats, out):

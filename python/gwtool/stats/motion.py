@@ -5,8 +5,8 @@ Visible displacement: a tracker reports a new tip position only when the tip has
 moves accumulate until they become visible. The displacement of command t is the distance
 between the reported positions before and after it, rounded to whole pixels and binned into
 0, 1-2, 3-5, 6-10 and >10 px, per command type (F/B/R) and per zone (the tip's zone before the
-command, from the trajectory's `zone` array; "all" pools the zones, and trajectories without
-zones count only there). Commands before moving (Figure 6d): every time the reported tip moves,
+command, from the trajectory's `zone` array or else located on the run's phantom; "all" pools the
+zones, and positions without a zone count only there). Commands before moving (Figure 6d): every time the reported tip moves,
 the number of commands issued since its previous move (or the episode start), this one included,
 binned 1, 2, 3, 4, 5, 6-10, >10 and attributed to the type of the command that moved it;
 commands still waiting at an episode's end are counted as `censored`.
@@ -79,7 +79,7 @@ class MotionStats:
         bins = displacement_bin(disp)
         zones = traj.zone if traj.zone is not None else (zone_of(traj.tip_px) if zone_of is not None else None)
         zones = zones[: len(disp)] if zones is not None else None
-        for zone in [ALL_ZONES] + (sorted(set(zones.tolist())) if zones is not None else []):
+        for zone in [ALL_ZONES] + (sorted(set(zones.tolist()) - {""}) if zones is not None else []):
             sel = np.ones(len(disp), bool) if zone == ALL_ZONES else zones == zone
             table = self.displacement.setdefault(zone, {c: np.zeros(len(DISPLACEMENT_BINS), np.int64)
                                                         for c in COMMANDS})
@@ -117,9 +117,9 @@ class MotionStats:
 
 def motion_stats(trajectories: list[Trajectory], deadband: float = 0.0) -> MotionStats:
     """Figure 6c/d counts pooled over the given trajectories."""
-    stats = MotionStats(deadband=float(deadband))
     if deadband < 0:
         raise GwtoolError(f"deadband must be >= 0 px, got {deadband}")
+    stats = MotionStats(deadband=float(deadband))
     for traj in trajectories:
         stats.add(traj)
     return stats
