@@ -10,7 +10,10 @@ import numpy as np
 import pytest
 import torch
 
-pytest.importorskip("gwtool._rodsim")
+try:
+    from gwtool.rodsim import Catheter, Lumen2D, Wire  # noqa: F401  (GuidewireEnv needs the simulator)
+except ImportError:
+    pytest.skip("rodsim (gwtool.rodsim.Wire) is not built", allow_module_level=True)
 
 from gwtool.errors import GwtoolError  # noqa: E402
 from gwtool.train.loop import train  # noqa: E402

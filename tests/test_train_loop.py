@@ -164,10 +164,19 @@ def test_demos_from_another_phantom_rejected(tmp_path):
     ep.phantom = "rca3d"
     save_episode(demos / "episode_00001.npz", ep)
     cfg = compose_config("P1", demos=str(demos)).model_copy(update={"env_id": TOY})
-    trainer = Trainer(cfg.model_copy(update={"agent": dict(SMALL_AGENT)}), RunFolder(tmp_path / "x"), progress=False)
-    trainer.cfg = trainer.cfg.model_copy(update={"env_id": "gwtool/Guidewire-v0"})  # pretend: phantom check applies
+    trainer = Trainer(cfg.model_copy(update={"agent": dict(SMALL_AGENT), "demos": None}), RunFolder(tmp_path / "x"),
+                      progress=False)
+    trainer.cfg = cfg.model_copy(update={"env_id": "gwtool/Guidewire-v0"})  # pretend: the phantom check applies
     with pytest.raises(GwtoolError, match="recorded on phantom 'rca3d'"):
         trainer._load_demos()
+
+
+def test_bad_demonstration_folder_writes_nothing(tmp_path):
+    (tmp_path / "demos").mkdir()
+    (tmp_path / "demos" / "episode_00001.npz").write_bytes(b"not a zip")
+    with pytest.raises(GwtoolError, match="episode_00001.npz: truncated or corrupt"):
+        train(tiny(preset="P1", demos=str(tmp_path / "demos")), tmp_path / "r", progress=False)
+    assert not (tmp_path / "r").exists()
 
 
 def _fresh_model(tmp_path, env_id):

@@ -49,7 +49,7 @@ class _Interrupted(Exception):
 class Counters:
     """Progress of a run, saved in every checkpoint."""
 
-    phase: str = "demos"  # demos -> pretrain -> fill -> train -> done
+    phase: str = "pretrain"  # pretrain -> fill -> train -> done (demonstrations load at construction)
     demo_episodes: int = 0
     demo_transitions: int = 0
     pretrain_updates: int = 0
@@ -114,6 +114,8 @@ class Trainer:
             self.log = EpisodeLog(folder.episodes)
             if cfg.init:
                 load_pretrained(self.agent, cfg.init, self.phantom_id, self.phantom_hash, reset_head=cfg.reset_head)
+            self._load_demos()  # before anything is written: a bad demonstration file stops the run here
+            self.counters.phase = "pretrain"
 
     # ------------------------------------------------------------------ phases
     def run(self) -> TrainResult:
@@ -127,9 +129,6 @@ class Trainer:
         try:
             with _Progress(self.show_progress) as bar:
                 self.bar = bar
-                if self.counters.phase == "demos":
-                    self._load_demos()
-                    self.counters.phase = "pretrain"
                 if self.counters.phase == "pretrain":
                     self._pretrain()
                     self.counters.phase = "fill"
