@@ -153,8 +153,10 @@ def motion(
         _print_table("Commands before the tip moves",
                      ["Model", "Cmd", "moves"] + list(WAIT_BINS),
                      [[r["model"], r["command"], str(r["moves"])] + [str(r[f"n_{b}"]) for b in WAIT_BINS] for r in waits])
+        for model, st in stats.items():
+            typer.echo(f"{model}: {st.episodes} trajectories; {st.censored} commands at episode ends never moved the tip")
     if out is not None:
-        from gwtool.stats.summary import to_csv
+        from gwtool.stats.tables import to_csv
 
         out = _out_dir(out)
         atomic_write_text(out / "motion_displacement.csv", to_csv(rows))

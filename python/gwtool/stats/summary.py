@@ -13,8 +13,6 @@ milestones are listed in `ep95_seeds` / `ep99_seeds`.
 
 from __future__ import annotations
 
-import csv
-import io
 from typing import Any
 
 import numpy as np
@@ -22,6 +20,7 @@ import numpy as np
 from gwtool.errors import GwtoolError
 from gwtool.stats.runs import Run, group_runs
 from gwtool.stats.success import DEFAULT_WINDOW, first_reaching, seed_mean_rate
+from gwtool.stats.tables import to_csv  # noqa: F401  (re-exported: summary rows as CSV)
 from gwtool.stats.windows import window_slice
 
 SUMMARY_WINDOWS = ("first100", "last100", "last500")
@@ -144,13 +143,3 @@ def to_markdown(rows: list[dict[str, Any]], window: int = DEFAULT_WINDOW) -> str
     lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     lines += ["| " + " | ".join(c.replace("|", "\\|") for c in line) + " |" for line in cells]
     return "\n".join(lines) + "\n"
-
-
-def to_csv(rows: list[dict[str, Any]]) -> str:
-    """All summary columns as CSV text (numbers unrounded, milestones as integers or empty)."""
-    buf = io.StringIO()
-    writer = csv.DictWriter(buf, fieldnames=list(rows[0]), lineterminator="\n")
-    writer.writeheader()
-    for r in rows:
-        writer.writerow({k: ("" if v is None else v) for k, v in r.items()})
-    return buf.getvalue()
