@@ -72,6 +72,7 @@ class RunConfig(BaseModel):
     env_id: str = "gwtool/Guidewire-v0"
     env: dict[str, Any] = Field(default_factory=dict)  # gwtool.env.EnvConfig overrides (or kwargs of env_id)
     agent: dict[str, Any] = Field(default_factory=dict)  # gwtool.agent.AgentConfig overrides
+    gwtool_version: str | None = None  # written by the run (config.yaml), informational
 
     @model_validator(mode="after")
     def _consistency(self) -> "RunConfig":

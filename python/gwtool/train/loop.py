@@ -117,6 +117,19 @@ class Trainer:
             self._load_demos()  # before anything is written: a bad demonstration file stops the run here
             self.counters.phase = "pretrain"
 
+    def resolved_config(self) -> RunConfig:
+        """The config with every environment setting spelled out and the gwtool version (for config.yaml)."""
+        from gwtool import __version__
+
+        update: dict[str, Any] = {"gwtool_version": __version__}
+        env_config = getattr(self.env.unwrapped, "config", None)
+        if self.cfg.guidewire and env_config is not None and hasattr(env_config, "__dataclass_fields__"):
+            update["env"] = asdict(env_config)
+        names = getattr(self.env.unwrapped, "target_names", None)
+        if self.cfg.guidewire and names:
+            update["targets"] = list(names)
+        return self.cfg.model_copy(update=update)
+
     # ------------------------------------------------------------------ phases
     def run(self) -> TrainResult:
         """Run the remaining phases; Ctrl-C saves and returns with `interrupted=True`."""
@@ -378,6 +391,7 @@ def train(cfg: RunConfig | None, out: str | Path, resume: bool = False, episodes
         cfg = cfg.model_copy(update={"agent": resolve_agent_config(cfg).to_dict()})
         folder.check_new()
         trainer = Trainer(cfg, folder, progress=progress)  # validates env, agent, --init before writing anything
+        trainer.cfg = cfg = trainer.resolved_config()
         folder.start_new(cfg)
     return trainer.run()
 
