@@ -28,6 +28,7 @@ _COMMAND_MODULES = (
     "gwtool.cli.navigate",
     "gwtool.cli.demo_script",
     "gwtool.cli.demo_record",
+    "gwtool.cli.demo_export",
     "gwtool.cli.train",
     "gwtool.cli.stats",
 )
