@@ -108,10 +108,14 @@ class RainbowAgent:
 
     # ---------------------------------------------------------------- learning
     @torch.no_grad()
-    def targets(self, batch: ReplayBatch) -> tuple[torch.Tensor, torch.Tensor]:
-        """Projected double-Q target distributions for the one-step and n-step next states (B, Z) each."""
+    def targets(self, batch: ReplayBatch, next_obs: torch.Tensor | None = None) -> tuple[torch.Tensor, torch.Tensor]:
+        """Projected double-Q target distributions for the one-step and n-step next states (B, Z) each.
+
+        `next_obs` (2B, ...) may be given already preprocessed; it is shared by the online and target nets.
+        """
         b = batch.actions.shape[0]
-        next_obs = batch.all_obs[b:]
+        if next_obs is None:
+            next_obs = self.online.preprocess(batch.all_obs[b:])
         best = expected_q(self.online(next_obs), self.z).argmax(1)
         probs = torch.softmax(self.target(next_obs).float(), dim=-1)
         probs = probs[torch.arange(2 * b), best]
@@ -130,8 +134,14 @@ class RainbowAgent:
             batch = self.replay.sample(c.batch_size, demo_only=demo_only)
         self.online.reset_noise(self.generator)
         self.target.reset_noise(self.generator)
-        target_1, target_n = self.targets(batch)
-        logits = self.online(batch.obs)
+        # One autocast region for the whole step: the grad forward runs first so autocast's weight cache
+        # holds the online weights' bf16 casts with their autograd history, and the no-grad double-Q
+        # forward on the next states reuses them instead of casting the 3136x512 matrices again.
+        with torch.autocast("cpu", dtype=torch.bfloat16, enabled=self.bf16):
+            x = self.online.preprocess(batch.all_obs)
+            b = batch.actions.shape[0]
+            logits = self.online(x[:b])
+            target_1, target_n = self.targets(batch, x[b:])
         terms = dqfd_loss(
             logits,
             batch.actions,
@@ -147,8 +157,7 @@ class RainbowAgent:
         )
         self.optimizer.zero_grad(set_to_none=True)
         terms.total.backward()
-        params = [p for p in self.online.parameters() if p.grad is not None]
-        grad_norm = torch.nn.utils.clip_grad_norm_(params, c.grad_clip, foreach=True)
+        grad_norm = self._clip_gradients()
         self.optimizer.step()
         self.soft_update()
         self.updates += 1
@@ -162,11 +171,20 @@ class RainbowAgent:
             "margin": float(terms.margin),
             "mean_q": float(terms.q_taken.mean()),
             "priority": float(priorities.mean()),
-            "grad_norm": float(grad_norm),
+            "grad_norm": grad_norm,
             "demo_fraction": float(batch.is_demo.float().mean()),
             "beta": self.replay.beta if self.replay is not None else float("nan"),
         }
         return out
+
+    @torch.no_grad()
+    def _clip_gradients(self) -> float:
+        """Global gradient-norm clipping as torch's clip_grad_norm_, skipping the no-op scaling pass below the limit."""
+        grads = [p.grad for p in self.online.parameters() if p.grad is not None]
+        total = float(torch.linalg.vector_norm(torch.stack(torch._foreach_norm(grads))))
+        if total > self.config.grad_clip:
+            torch._foreach_mul_(grads, self.config.grad_clip / (total + 1e-6))
+        return total
 
     @torch.no_grad()
     def soft_update(self) -> None:

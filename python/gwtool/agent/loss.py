@@ -18,6 +18,14 @@ def _bellman_atoms(z: torch.Tensor, returns: torch.Tensor, discounts: torch.Tens
     return (returns.unsqueeze(1) + scale * z.unsqueeze(0)).clamp(float(z[0]), float(z[-1]))
 
 
+def _atom_positions(z: torch.Tensor, returns: torch.Tensor, discounts: torch.Tensor, done: torch.Tensor) -> torch.Tensor:
+    """(T z_j - v_min) / dz in [0, Z-1]; the clamp matters: (v_max - v_min) / dz can round to 50.0000001,
+    whose ceiling indexes past the last atom."""
+    v_min, v_max = float(z[0]), float(z[-1])
+    dz = (v_max - v_min) / (z.numel() - 1)
+    return ((_bellman_atoms(z, returns, discounts, done) - v_min) / dz).clamp(0, z.numel() - 1)
+
+
 def project_hat(
     next_probs: torch.Tensor, returns: torch.Tensor, discounts: torch.Tensor, done: torch.Tensor, z: torch.Tensor
 ) -> torch.Tensor:
@@ -26,9 +34,10 @@ def project_hat(
     Each Tz_j in [v_min, v_max] spreads exactly unit weight over its two neighbouring atoms (or all of it
     onto one atom on an exact hit), so every row keeps total mass 1.
     """
-    dz = float(z[1] - z[0])
-    tz = _bellman_atoms(z, returns, discounts, done)
-    kernel = (1.0 - (tz.unsqueeze(1) - z.view(1, -1, 1)).abs() / dz).clamp_(0.0, 1.0)  # (B, Z_i, Z_j)
+    # work in atom-index units b = (Tz - v_min) / dz so rounding in the stored atoms cannot leak mass
+    b = _atom_positions(z, returns, discounts, done)
+    idx = torch.arange(z.numel(), dtype=b.dtype, device=b.device)
+    kernel = (1.0 - (b.unsqueeze(1) - idx.view(1, -1, 1)).abs()).clamp_(0.0, 1.0)  # (B, Z_i, Z_j)
     return torch.bmm(kernel, next_probs.unsqueeze(2)).squeeze(2)
 
 
@@ -37,8 +46,7 @@ def project_floor_ceil(
 ) -> torch.Tensor:
     """Reference projection by floor/ceil index arithmetic with the exact-hit fix (l == u -> move one index)."""
     n_atoms = z.numel()
-    dz = float(z[1] - z[0])
-    b = (_bellman_atoms(z, returns, discounts, done) - float(z[0])) / dz
+    b = _atom_positions(z, returns, discounts, done)
     lower, upper = b.floor().long(), b.ceil().long()
     hit = lower == upper
     lower = torch.where(hit & (upper > 0), lower - 1, lower)

@@ -64,10 +64,15 @@ class RainbowNetwork(nn.Module):
         for layer in self.noisy_layers().values():
             layer.reset_noise(generator)
 
-    def forward(self, obs: torch.Tensor, noisy: bool = True) -> torch.Tensor:
-        x = obs.float() * (1.0 / 255.0)
+    def preprocess(self, obs: torch.Tensor) -> torch.Tensor:
+        """uint8 stacks -> pixel values / 255 in the compute dtype and layout (bf16 holds 0..255 exactly)."""
         if self.channels_last:
-            x = x.contiguous(memory_format=torch.channels_last)
+            obs = obs.contiguous(memory_format=torch.channels_last)
+        return obs.to(torch.bfloat16 if self.bf16 else torch.float32) * (1.0 / 255.0)
+
+    def forward(self, obs: torch.Tensor, noisy: bool = True) -> torch.Tensor:
+        """Atom logits from uint8 stacks or from already `preprocess`ed input."""
+        x = self.preprocess(obs) if obs.dtype == torch.uint8 else obs
         with torch.autocast("cpu", dtype=torch.bfloat16, enabled=self.bf16):
             h = self.features(x)
             hv = torch.relu(self.value_hidden(h, noisy))
