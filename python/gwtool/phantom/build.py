@@ -12,6 +12,9 @@ from gwtool.phantom.vessels import _direction, find_entry, nearest_end, orient_t
 from gwtool.phantom.zones import default_zones
 
 
+MIN_CENTRELINE_PX = 16.0  # a vessel tree must be longer than this and than 4 of its widest radii
+
+
 def catheter_path(entry: np.ndarray, direction: np.ndarray, length_px: float, step_px: float = 20.0) -> np.ndarray:
     """Straight catheter laid back from the ostium against the entry direction; last point = entry."""
     s = np.linspace(length_px, 0.0, max(2, int(np.ceil(length_px / step_px)) + 1))
@@ -33,8 +36,10 @@ def build_phantom(mask: np.ndarray, doc: S.PhantomDoc, image: np.ndarray | None 
         if not (0 <= y < mask.shape[0] and 0 <= x < mask.shape[1]) or not mask[y, x]:
             raise GwtoolError(f"entry ({entry_xy[0]:g}, {entry_xy[1]:g}) is outside the lumen", path)
     g = centreline_graph(mask, radius, gp, protect_xy=entry_xy)
-    if g.number_of_edges() == 0:
-        raise GwtoolError("no vessel found (the lumen has no centreline: too small or blob-shaped)", path)
+    total = sum(d["length_px"] for _, _, d in g.edges(data=True))
+    if g.number_of_edges() == 0 or total < max(MIN_CENTRELINE_PX, 4.0 * float(radius.max())):
+        raise GwtoolError(f"no vessel found (the lumen is a speck or blob: {total:.0f} px of centreline for "
+                          f"{float(radius.max()):.0f} px radius)", path)
     entry = nearest_end(g, entry_xy) if entry_xy is not None else find_entry(g, mask.shape)
     t, vessels, warnings = orient_tree(g, entry)
     first = t.edges[entry, next(iter(t.successors(entry)))] if t.out_degree(entry) else None

@@ -37,7 +37,12 @@ def read_image(path: str | Path) -> np.ndarray:
     size = _header_size(path)
     if size is not None and size[0] * size[1] > MAX_PIXELS:
         raise GwtoolError(f"image is {size[0]}x{size[1]} px, over the {MAX_PIXELS // 1_000_000} megapixel limit", path)
-    img = cv2.imread(str(path), cv2.IMREAD_UNCHANGED | cv2.IMREAD_ANYDEPTH)
+    level = cv2.utils.logging.getLogLevel()
+    cv2.utils.logging.setLogLevel(cv2.utils.logging.LOG_LEVEL_SILENT)  # our one-line error replaces its log
+    try:
+        img = cv2.imread(str(path), cv2.IMREAD_UNCHANGED | cv2.IMREAD_ANYDEPTH)
+    finally:
+        cv2.utils.logging.setLogLevel(level)
     if img is None or img.size == 0:
         raise GwtoolError("cannot decode the image (unreadable or corrupt file)", path)
     h, w = img.shape[:2]

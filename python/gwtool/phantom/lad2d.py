@@ -59,7 +59,7 @@ def lad2d_specs(p: Lad2dParams | None = None) -> list[VesselSpec]:
         # D2: the second diagonal (med-side) with a narrowed ostium.
         VesselSpec(name="D2", parent="LAD", origin_mm=60.0, angle_deg=-42.0, bend_deg=30.0,
                    wave_deg=6.0, length_mm=56.0, diameter_mm=(2.3, 1.8),
-                   narrowings=[Narrowing(s_mm=3.0, diameter_mm=p.med_side_ostium_mm, length_mm=3.5)],
+                   narrowings=[Narrowing(s_mm=5.0, diameter_mm=p.med_side_ostium_mm, length_mm=4.0)],
                    targets={"med-side": 15.0}),
         # S3: the only, small branch of the distal zone.
         VesselSpec(name="S3", parent="LAD", origin_mm=91.0, angle_deg=45.0, bend_deg=-15.0,

@@ -17,6 +17,8 @@ from gwtool.phantom import schema as S
 from gwtool.phantom.targets import Target
 from gwtool.phantom.vessels import Vessel
 
+_Loader = getattr(yaml, "CSafeLoader", yaml.SafeLoader)  # libyaml: phantom.yaml holds ~10^4 numbers
+
 HEADER = ("# gwtool phantom, format version 1 (documented in gwtool/phantom/schema.py).\n"
           "# Edit name, mm_per_px, depth_mm, entry_px, catheter, params, zones, target names/positions\n"
           "# or stages, then run `gwtool phantom build DIR` to recompute the derived fields.\n")
@@ -34,7 +36,7 @@ def sync_doc(ph) -> None:
     d.catheter.path_px = _pts(ph.catheter_path_px)
     d.zones = {k: (round(float(v[0]), 2), round(float(v[1]), 2)) for k, v in ph.zones.items()}
     d.targets = {n: S.TargetDoc(position_px=_pts(t.position_px[None])[0], zone=t.zone, vessel=t.vessel,
-                                path_length_px=round(t.path_length_px, 2), path_px=_pts(t.path_px[::2]),
+                                path_length_px=round(t.path_length_px, 2), path_px=_pts(t.path_px),
                                 subgoals_px=_pts(t.subgoals_px), terminals_px=_pts(t.terminals_px))
                  for n, t in ph.targets.items()}
     d.stages = {k: list(v) for k, v in ph.stages.items()}
@@ -55,7 +57,7 @@ def sync_doc(ph) -> None:
 def dump_yaml(doc: S.PhantomDoc) -> str:
     data = doc.model_dump(mode="json", exclude_none=False)
 
-    class _Dumper(yaml.SafeDumper):
+    class _Dumper(getattr(yaml, "CSafeDumper", yaml.SafeDumper)):
         pass
 
     def _list(dumper, value):
@@ -69,7 +71,7 @@ def dump_yaml(doc: S.PhantomDoc) -> str:
 def parse_doc(text: str, path: object) -> S.PhantomDoc:
     """Validate phantom.yaml text; errors name the file and the first bad field on one line."""
     try:
-        data = yaml.safe_load(text)
+        data = yaml.load(text, Loader=_Loader)
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f" at line {mark.line + 1}" if mark is not None else ""
