@@ -98,7 +98,7 @@ def test_export_round_trip(demo_dir, root):
     assert obs[:, 50, 50].tolist() == [80, 80, 80, 85]
     assert obs[3, 1, 2] == 255 and obs[2, 0, 2] == 255
     ep_meta = list(ds.storage.get_episode_metadata([0, 1]))
-    assert ep_meta[0]["demo_file"] == "demos/episode_00001.npz" and ep_meta[1]["target"] == "prox-side"
+    assert ep_meta[0]["demo_file"] == "episode_00001.npz" and ep_meta[1]["target"] == "prox-side"
     assert ep_meta[0]["seed"] == 10
 
 
@@ -111,7 +111,9 @@ def test_include_aborted_is_truncated(demo_dir, root):
     np.testing.assert_array_equal(last.actions, aborted.actions)
     assert last.terminations.tolist() == [False, False, False]
     assert last.truncations.tolist() == [False, False, True]
-    assert list(ds.storage.get_episode_metadata([3]))[0]["aborted"] == True  # noqa: E712 (numpy bool from h5py attrs)
+    last_meta = list(ds.storage.get_episode_metadata([3]))[0]
+    assert last_meta["aborted"] == True  # noqa: E712 (numpy bool from h5py attrs)
+    assert last_meta["demo_file"] == "aborted/episode_00004.npz"
 
 
 def test_cli_export_and_errors(demo_dir, root, tmp_path):
@@ -162,3 +164,30 @@ def test_mixed_phantoms_rejected(demo_dir, root):
     save_episode(d / "episode_00009.npz", other)
     res = CliRunner().invoke(app, ["demo", "export", str(d), "--minari", "mixed-v0", "--root", str(root)])
     assert res.exit_code == 2 and "episode_00009.npz" in res.output and "one phantom per dataset" in res.output
+
+
+def test_observations_equal_the_environments(tmp_path, root):
+    """A few real GuidewireEnv steps: the exported observations are exactly what the env returned."""
+    pytest.importorskip("gwtool._rodsim")
+    from gwtool.env.env import GuidewireEnv
+
+    env = GuidewireEnv(phantom="lad2d", stage="proximal", max_steps=6, seed=0)
+    obs, info = env.reset(seed=3, options={"target": "prox-main"})
+    observations, frames, tips, actions, rewards = [obs], [env.last_frame.copy()], [info["tip_px"]], [], []
+    for a in (0, 0, 2, 0, 1, 0):
+        obs, r, terminated, truncated, info = env.step(a)
+        observations.append(obs)
+        frames.append(env.last_frame.copy())
+        tips.append(info["tip_px"])
+        actions.append(a)
+        rewards.append(r)
+        if terminated or truncated:
+            break
+    demo = DemoEpisode(frames=np.stack(frames), actions=actions, rewards=rewards, tip_px=np.stack(tips),
+                       key_times=np.zeros(len(actions)), target="prox-main", phantom=str(env.phantom.id),
+                       phantom_hash=str(env.phantom.hash), terminated=terminated, truncated=truncated)
+    save_episode(tmp_path / "real" / "episode_00001.npz", demo)
+    export_minari(tmp_path / "real", "real-v0", root=root)
+    ep = next(minari.load_dataset("real-v0").iterate_episodes())
+    np.testing.assert_array_equal(ep.observations, np.stack(observations))
+    assert ep.truncations[-1] == truncated and ep.terminations[-1] == terminated

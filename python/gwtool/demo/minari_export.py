@@ -20,6 +20,7 @@ from typing import Iterator
 
 import numpy as np
 
+from gwtool import __version__
 from gwtool.demo.format import DemoEpisode, episode_paths, load_episode
 from gwtool.errors import GwtoolError
 
@@ -145,9 +146,10 @@ def _write(dataset_id: str, loaded: list[tuple[Path, DemoEpisode]], directory: P
         "targets": sorted({ep.target for ep in eps}),
         "source": "+".join(sources),
         "frame_stack": FRAME_STACK,
+        "gwtool_version": __version__,
     })
     dataset.storage.update_episode_metadata([
-        {"demo_file": f"{p.parent.name}/{p.name}", "target": ep.target, "source": ep.source,
+        {"demo_file": p.relative_to(directory).as_posix(), "target": ep.target, "source": ep.source,
          "success": bool(ep.success), "aborted": bool(ep.aborted), "terminal_reason": ep.terminal_reason,
          "operator": ep.operator}
         for p, ep in loaded
