@@ -30,6 +30,7 @@ def record(
     import webbrowser
 
     from rich.console import Console
+    from rich.markup import escape
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
     from gwtool.recorder.server import RecorderServer, check_port, is_loopback
@@ -51,20 +52,22 @@ def record(
         return
     server = RecorderServer(session, host=host, port=port)
     if not is_loopback(host):
-        console.print(f"[bold red]warning:[/] the recorder is reachable from other machines at {server.url} "
+        console.print(f"[bold red]warning:[/] the recorder is reachable from other machines at {escape(server.url)} "
                       "(anyone who can reach it can drive the simulator and write files)")
-    console.print(f"recorder page: [bold]{server.url}[/]  (over SSH: ssh -L {server.server_address[1]}:127.0.0.1:"
-                  f"{server.server_address[1]} HOST)")
-    console.print(f"writing episodes to {out_dir}/  (aborted ones to {out_dir}/aborted/)")
+    port_now = server.server_address[1]
+    console.print(f"recorder page: [bold]{escape(server.url)}[/]  (from another machine: ssh -L {port_now}:127.0.0.1:{port_now} "
+                  "THIS_HOST, then open the same address there)", soft_wrap=True)
+    console.print(f"writing episodes to {out_dir}/  (aborted ones to {out_dir}/aborted/)", markup=False, soft_wrap=True)
     total = episodes * len(session.targets)
     with Progress(TextColumn("demonstrations"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
                   console=console) as progress:
         task = progress.add_task("record", total=total, completed=total - session.state()["remaining"])
 
         def report(r: EpisodeResult) -> None:
-            how = "aborted" if r.aborted else ("success" if r.success else f"failed ({r.terminal_reason})")
+            how = "aborted" if r.aborted else ("success" if r.success else f"ended ({r.terminal_reason})")
             counts = ", ".join(f"{t} {d}/{q}" for t, (d, q) in session.state()["progress"].items())
-            progress.console.print(f"episode {r.number:5d} {r.target}: {how} in {r.steps} steps -> {r.path}  [{counts}]")
+            progress.console.print(f"episode {r.number:5d} {r.target}: {how} in {r.steps} steps -> {r.path}  [{counts}]",
+                                   markup=False, highlight=False, soft_wrap=True)
             progress.update(task, completed=total - session.state()["remaining"])
 
         session.listeners.append(report)
@@ -81,7 +84,7 @@ def record(
             server.stop()
     done = sum(1 for r in session.results if not r.aborted)
     aborted = sum(1 for r in session.results if r.aborted)
-    console.print(f"recorded {done} episodes ({aborted} aborted) in {out_dir}")
+    console.print(f"recorded {done} episodes ({aborted} aborted) in {out_dir}", markup=False, soft_wrap=True)
 
 
 def list_demos(directory: Path = typer.Argument(..., help="Demonstration folder.")) -> None:
