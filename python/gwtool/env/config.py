@@ -58,6 +58,10 @@ class EnvConfig:
     init_forward_max: int = 3
     init_rotate_max: int = 3
 
+    # info["wall_time_s"] is the one non-deterministic info value; False reports 0.0 so that equal
+    # seeds give identical info dicts (gymnasium's env checker compares them exactly).
+    report_wall_time: bool = True
+
     def __post_init__(self) -> None:
         problems = []
         if self.advance_mm <= 0:

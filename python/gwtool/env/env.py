@@ -23,13 +23,32 @@ from gwtool.env.task import MAX_STEPS, SIM_ERROR, TaskSpec, TaskTracker
 from gwtool.errors import GwtoolError
 
 
+_PHANTOMS: dict[tuple, Any] = {}
+
+
 def load_phantom(phantom):
-    """A Phantom from a bundled name, a folder, or an already loaded Phantom."""
+    """A Phantom from a bundled name, a folder, or an already loaded Phantom.
+
+    Loads are cached per process by folder and file times (loading builds the centreline graph and
+    takes seconds; vector envs and tests build many environments on the same phantom).
+    """
     if hasattr(phantom, "mask") and hasattr(phantom, "targets"):
         return phantom
     from gwtool.phantom import Phantom
+    from gwtool.phantom.bundled import resolve
 
-    return Phantom.load(str(phantom) if isinstance(phantom, Path) else phantom)
+    folder = resolve(str(phantom) if isinstance(phantom, Path) else phantom)
+    try:
+        stamp = tuple((f.name, f.stat().st_mtime_ns, f.stat().st_size) for f in sorted(Path(folder).iterdir()) if f.is_file())
+    except OSError:
+        stamp = None
+    key = (str(Path(folder).resolve()), stamp)
+    if stamp is None or key not in _PHANTOMS:
+        ph = Phantom.load(str(phantom) if isinstance(phantom, Path) else phantom)
+        if stamp is None:
+            return ph
+        _PHANTOMS[key] = ph
+    return _PHANTOMS[key]
 
 
 def resolve_targets(ph, stage: str | None, targets: str | Sequence[str] | None) -> list[str]:
@@ -107,7 +126,7 @@ class GuidewireEnv(gym.Env):
         self.target_names = resolve_targets(ph, stage, targets)
         self.stage = stage
         self.specs = {n: TaskSpec.from_target(n, ph.targets[n], cfg) for n in self.target_names}
-        self.wire = self._build_wire(ph, device, seed)
+        self.wire = self._build_wire(ph, device, seed, cfg)
         self._start = self.wire.snapshot()
         self.drive = RollerDrive(cfg.advance_mm, cfg.rotate_deg, cfg.max_roller_deg, cfg.initial_rotation_sign)
         self.focus = FocusRenderer(ph.mask, cfg)
@@ -129,14 +148,17 @@ class GuidewireEnv(gym.Env):
         self._refresh()
 
     # -- construction -------------------------------------------------------------------------
-    def _build_wire(self, ph, device, seed):
+    def _build_wire(self, ph, device, seed, cfg: EnvConfig):
         from gwtool.rodsim import Catheter, Lumen2D, Wire
 
         dev = load_device(device)
         lumen = Lumen2D(np.asarray(ph.mask, dtype=bool), float(ph.mm_per_px), float(ph.depth_mm))
         path_mm = np.asarray(ph.catheter_path_px, dtype=np.float64) * float(ph.mm_per_px)
         cath = Catheter(path_mm=path_mm, inner_diameter_mm=float(ph.catheter_inner_diameter_mm))
-        return Wire(dev, lumen, cath, tip_offset_mm=0.0, seed=int(seed or 0))
+        try:
+            return Wire(dev, lumen, cath, tip_offset_mm=0.0, seed=int(seed or 0), command_duration_s=cfg.command_duration_s)
+        except ValueError as exc:
+            raise GwtoolError(f"cannot place the wire in this phantom: {exc}", getattr(ph, "id", None)) from None
 
     def __reduce__(self):
         # Pickling rebuilds a fresh environment from the constructor arguments (the wire state is not
@@ -149,7 +171,7 @@ class GuidewireEnv(gym.Env):
         return np.asarray(self.wire.positions)[:, :2] / self.mm_per_px
 
     @property
-    def spec(self) -> TaskSpec:
+    def task_spec(self) -> TaskSpec:
         """The current episode's target geometry."""
         return self.task.spec
 
@@ -166,7 +188,7 @@ class GuidewireEnv(gym.Env):
         """Read the wire once and draw the newest frame."""
         self._wire_px = self.wire_px()
         self._tip_px = self._wire_px[-1].copy()
-        discs = np.vstack([self.task.remaining_subgoals_px, self.spec.goal_px[None, :]])
+        discs = np.vstack([self.task.remaining_subgoals_px, self.task_spec.goal_px[None, :]])
         frame = self.focus.frame(self._wire_px, self._tip_px, discs)
         self._frames.append(frame)
         return frame
@@ -182,7 +204,7 @@ class GuidewireEnv(gym.Env):
             "tip_px": self._tip_px.copy(),
             "tip_mm": np.asarray(w.tip_position, dtype=np.float64),
             "tip_angle": float(np.degrees(np.arctan2(d[1], d[0]))),
-            "goal": self.spec.name,
+            "goal": self.task_spec.name,
             "subgoals_reached": self.task.subgoals_reached,
             "path_distance_px": self.path_distance_px(),
             "max_wall_force": float(w.max_wall_force),
@@ -201,7 +223,7 @@ class GuidewireEnv(gym.Env):
 
     def path_distance_px(self) -> float:
         """Path distance from the tip to the goal along the centreline (phantom's measure)."""
-        return float(self.phantom.distance_to_goal_px(self._tip_px, self.spec.name))
+        return float(self.phantom.distance_to_goal_px(self._tip_px, self.task_spec.name))
 
     # -- gymnasium API ------------------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
@@ -294,7 +316,7 @@ class GuidewireEnv(gym.Env):
             self._reason = MAX_STEPS
         self._done = terminated or truncated
         self.tip_trace.append(self._tip_px.copy())
-        info = self._info(time.perf_counter() - t0, step_sim)
+        info = self._info(time.perf_counter() - t0 if self.config.report_wall_time else 0.0, step_sim)
         return self._obs(), float(reward), terminated, truncated, info
 
     def _refresh_safely(self) -> None:
@@ -313,7 +335,7 @@ class GuidewireEnv(gym.Env):
         """The whole-phantom RGB view of the current state (independent of render_mode)."""
         if self._overview is None:
             self._overview = OverviewRenderer(self.phantom.mask, self.phantom.catheter_path_px)
-        s = self.spec
+        s = self.task_spec
         if text is None:
             text = f"{s.name}  step {self._steps}" + (f"  {self._reason}" if self._reason else "")
         return self._overview.frame(

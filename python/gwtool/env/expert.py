@@ -1,14 +1,16 @@
-"""Scripted expert with privileged state (target centreline, tip pose, simulator snapshots).
+"""Scripted expert with privileged state: the target's centreline, the tip pose and simulator snapshots.
 
 It proves each target is reachable in the simulator and produces synthetic demonstrations. Strategy,
-like a trained operator: follow the target's centreline; advance while the tip is on the path and
-heads along it; rotate when the tip points off the path or into a wrong branch (checked near terminal
-signals by a short trial advance from a snapshot); retract a little when the tip is stuck, the wire
-folds, or the tip has entered a wrong branch.
+like a trained operator who can see the whole vessel: follow the target's centreline; advance while
+the tip is on the path and heads along it; when it heads off the path or a wrong branch is close
+(a terminal signal nearby), choose how far to rotate by trying each number of rotation steps followed
+by a short advance from a snapshot (restored afterwards, so asking the expert never changes the
+state); retract a little when the tip is stuck, the wire folds or the tip has entered a wrong branch.
 """
 
 from __future__ import annotations
 
+import dataclasses
 from collections import deque
 from dataclasses import dataclass
 
@@ -17,20 +19,23 @@ import numpy as np
 
 from gwtool.env.actions import BACKWARD, FORWARD, ROTATE
 
+_TRIAL = -1  # plan marker: choose the rotation by trial when this point of the plan is reached
+
 
 @dataclass(frozen=True)
 class ExpertConfig:
     """Thresholds of the scripted expert (pixels unless stated)."""
 
     lookahead_px: float = 10.0
-    align_cos: float = 0.5  # advance while the heading is within 60 degrees of the path direction
+    align_cos: float = 0.5  # advance freely while the heading is within 60 degrees of the path
     off_path_margin_px: float = 2.0  # beyond the local lumen radius plus this: in a wrong branch
-    danger_px: float = 18.0  # trial-advance when a terminal signal is this close
-    trial_forwards: int = 3
-    stuck_window: int = 6  # forward commands over which progress is measured
-    stuck_progress_px: float = 0.5
+    danger_px: float = 20.0  # plan by trial when a terminal signal is this close
+    trial_forwards: int = 4  # advances after each candidate rotation count
+    max_trial_rotations: int = 10  # candidates 0..10 rotation steps (about a full turn of 33 degrees)
+    stuck_window: int = 8  # forward commands over which progress is measured
+    stuck_progress_px: float = 1.0
     back_steps: int = 3
-    max_rotations: int = 11  # about a full turn of 33-degree steps before advancing anyway
+    max_back_steps: int = 25
 
 
 class _PathGeometry:
@@ -38,12 +43,15 @@ class _PathGeometry:
 
     def __init__(self, path_px: np.ndarray, dist: np.ndarray) -> None:
         p = np.asarray(path_px, dtype=np.float64).reshape(-1, 2)
-        self.p = p
+        # Resample to about 1 px so the nearest point is an accurate projection.
         seg = np.linalg.norm(np.diff(p, axis=0), axis=1)
-        self.s = np.concatenate([[0.0], np.cumsum(seg)])
+        s = np.concatenate([[0.0], np.cumsum(seg)])
+        fine = np.arange(0.0, s[-1] + 1e-9, 1.0) if s[-1] > 0 else np.array([0.0])
+        self.p = np.stack([np.interp(fine, s, p[:, 0]), np.interp(fine, s, p[:, 1])], axis=1)
+        self.s = fine
         h, w = dist.shape
-        xi = np.clip(np.round(p[:, 0]).astype(int), 0, w - 1)
-        yi = np.clip(np.round(p[:, 1]).astype(int), 0, h - 1)
+        xi = np.clip(np.round(self.p[:, 0]).astype(int), 0, w - 1)
+        yi = np.clip(np.round(self.p[:, 1]).astype(int), 0, h - 1)
         self.radius = np.maximum(dist[yi, xi], 1.0)
 
     def project(self, q: np.ndarray) -> tuple[int, float]:
@@ -66,19 +74,21 @@ class ScriptedExpert:
         mask = np.asarray(env.phantom.mask, dtype=np.uint8)
         self._dist = cv2.distanceTransform(mask, cv2.DIST_L2, 5)
         self._paths: dict[str, _PathGeometry] = {}
+        self.trials = 0
         self.reset()
 
     def reset(self) -> None:
         """Forget the previous episode's plan and progress history."""
         self._plan: deque[int] = deque()
-        self._progress: deque[float] = deque(maxlen=self.config.stuck_window + 1)
-        self._rotations = 0
+        self._forward_progress: deque[float] = deque(maxlen=self.config.stuck_window + 1)
+        self._backing = 0
+        self._last_action: int | None = None
 
     def _geometry(self) -> _PathGeometry:
-        spec = self.env.spec
+        spec = self.env.task_spec
         g = self._paths.get(spec.name)
         if g is None:
-            path = spec.path_px if len(spec.path_px) else np.vstack([self.env.tip_px, spec.goal_px])
+            path = spec.path_px if len(spec.path_px) >= 2 else np.vstack([self.env.tip_px, spec.goal_px])
             g = self._paths[spec.name] = _PathGeometry(path, self._dist)
         return g
 
@@ -87,71 +97,106 @@ class ScriptedExpert:
         n = np.linalg.norm(d)
         return d / n if n > 1e-12 else np.array([1.0, 0.0])
 
-    def _trial_hits_terminal(self, spec) -> bool:
-        """Advance a few steps from a snapshot and restore: does the tip reach a terminal signal or leave the path?"""
+    def _off_path(self, g: _PathGeometry, tip: np.ndarray) -> float:
+        """How far the tip is outside the target vessel (px; <= 0 inside)."""
+        i, lateral = g.project(tip)
+        return lateral - (g.radius[i] + self.config.off_path_margin_px)
+
+    # -- trial planning -------------------------------------------------------------------------
+    def _score(self, g: _PathGeometry, tip: np.ndarray) -> float:
+        """Lower is better: path distance to the goal; a terminal signal or a wrong branch is prohibitive."""
+        spec = self.env.task_spec
+        if np.sum((spec.goal_px - tip) ** 2) <= spec.goal_radius_px**2:
+            return -1e6
+        if len(spec.terminals_px) and np.min(np.sum((spec.terminals_px - tip) ** 2, axis=1)) <= spec.terminal_radius_px**2:
+            return 1e6
+        out = self._off_path(g, tip)
+        if out > 0:
+            return 1e5 + out
+        return float(self.env.phantom.distance_to_goal_px(tip, spec.name))
+
+    def _best_rotation_count(self, g: _PathGeometry) -> int:
+        """Try k = 0..K rotation steps, each followed by a few advances, from a snapshot; the best k."""
         from gwtool.rodsim import Command
 
         env, cfg = self.env, self.config
         wire = env.wire
-        snap = wire.snapshot()
-        bad = False
-        g = self._geometry()
+        start = wire.snapshot()
+        drive = dataclasses.replace(env.drive)
+        fwd = Command(advance_mm=env.config.advance_mm, rotate_deg=0.0)
+        best_k, best = 0, np.inf
+        self.trials += 1
         try:
-            for _ in range(cfg.trial_forwards):
-                wire.step(Command(advance_mm=env.config.advance_mm, rotate_deg=0.0))
-                if wire.flags.sim_error:
-                    bad = True
-                    break
-                tip = np.asarray(wire.tip_position, dtype=np.float64)[:2] / env.mm_per_px
-                if len(spec.terminals_px) and np.min(np.sum((spec.terminals_px - tip) ** 2, axis=1)) <= spec.terminal_radius_px**2:
-                    bad = True
-                    break
-                i, lat = g.project(tip)
-                if lat > g.radius[i] + cfg.off_path_margin_px:
-                    bad = True
-                    break
+            for k in range(cfg.max_trial_rotations + 1):
+                if k:
+                    wire.restore(after_rot)
+                    _, rot = drive.command(ROTATE)
+                    wire.step(Command(advance_mm=0.0, rotate_deg=rot))
+                    if wire.flags.sim_error:
+                        break
+                after_rot = wire.snapshot()
+                score = np.inf
+                for _ in range(cfg.trial_forwards):
+                    wire.step(fwd)
+                    if wire.flags.sim_error:
+                        break
+                    tip = np.asarray(wire.tip_position, dtype=np.float64)[:2] / env.mm_per_px
+                    score = self._score(g, tip)
+                    if score >= 1e5 or score <= -1e6:
+                        break
+                score += 0.5 * k  # prefer fewer rotations when they are as good
+                if score < best:
+                    best_k, best = k, score
         except (RuntimeError, ArithmeticError, ValueError):
-            bad = True
+            pass
         finally:
-            wire.restore(snap)
-        return bad
+            wire.restore(start)
+        return best_k
 
+    # -- policy ---------------------------------------------------------------------------------
     def act(self) -> int:
         """The next action."""
+        a = self._decide()
+        self._last_action = a
+        return a
+
+    def _decide(self) -> int:
         env, cfg = self.env, self.config
-        spec = env.spec
+        spec = env.task_spec
         g = self._geometry()
         tip = np.asarray(env.tip_px, dtype=np.float64)
-        i, lateral = g.project(tip)
-        self._progress.append(g.s[i])
+        i, _ = g.project(tip)
+        if self._last_action == FORWARD:
+            self._forward_progress.append(g.s[i])
         if self._plan:
-            return self._plan.popleft()
+            a = self._plan.popleft()
+            if a != _TRIAL:
+                return a
+            return self._start_plan(self._rotation_plan(g))
         flags = env.wire.flags
-        # In a wrong branch (far from the target path): back out, then try the other tip orientation.
-        if lateral > g.radius[i] + cfg.off_path_margin_px:
-            return self._start_plan([BACKWARD] * cfg.back_steps + [ROTATE])
+        # In a wrong branch: retract until the tip is back in the target vessel, then plan a rotation.
+        if self._off_path(g, tip) > 0 and self._backing < cfg.max_back_steps:
+            self._backing += 1
+            return BACKWARD
+        self._backing = 0
         if flags.folded:
-            return self._start_plan([BACKWARD] * (2 * cfg.back_steps) + [ROTATE])
-        if len(self._progress) > cfg.stuck_window and flags.stuck:
-            gain = self._progress[-1] - self._progress[0]
-            if gain < cfg.stuck_progress_px:
-                return self._start_plan([BACKWARD] * cfg.back_steps + [ROTATE])
+            return self._start_plan([BACKWARD] * (2 * cfg.back_steps))
+        fp = self._forward_progress
+        if len(fp) > cfg.stuck_window and fp[-1] - fp[0] < cfg.stuck_progress_px:
+            return self._start_plan([BACKWARD] * cfg.back_steps + [_TRIAL])
         desired = g.ahead(i, max(cfg.lookahead_px, 2.0 * g.radius[i])) - tip
         n = np.linalg.norm(desired)
-        desired = desired / n if n > 1e-9 else self._heading()
-        aligned = float(self._heading() @ desired) >= cfg.align_cos
-        if aligned or self._rotations >= cfg.max_rotations:
-            near_terminal = len(spec.terminals_px) and np.min(np.linalg.norm(spec.terminals_px - tip, axis=1)) < cfg.danger_px
-            if near_terminal and self._rotations < cfg.max_rotations and self._trial_hits_terminal(spec):
-                self._rotations += 1
-                return ROTATE
-            self._rotations = 0
+        aligned = n < 1e-9 or float(self._heading() @ (desired / n)) >= cfg.align_cos
+        near_terminal = len(spec.terminals_px) and np.min(np.linalg.norm(spec.terminals_px - tip, axis=1)) < cfg.danger_px
+        if aligned and not near_terminal:
             return FORWARD
-        self._rotations += 1
-        return ROTATE
+        return self._start_plan(self._rotation_plan(g))
+
+    def _rotation_plan(self, g: _PathGeometry) -> list[int]:
+        k = self._best_rotation_count(g)
+        return [ROTATE] * k + [FORWARD]
 
     def _start_plan(self, actions: list[int]) -> int:
         self._plan.extend(actions[1:])
-        self._progress.clear()
-        self._rotations = 0
+        self._forward_progress.clear()
         return actions[0]
