@@ -48,6 +48,52 @@ def make_lad2d(out: Path, p: Lad2dParams | None = None, seed: int = 0) -> None:
         sys.exit("lad2d: imported topology differs from the parametric one")
 
 
+def make_rca3d(out: Path, p=None, seed: int = 1) -> None:
+    from gwtool.phantom import import_image
+    from gwtool.phantom import schema as S
+    from gwtool.phantom.build import catheter_path
+    from gwtool.phantom.generate import TreeTruth
+    from gwtool.phantom.rca3d import (Rca3dParams, project_coverage, rca3d_camera, rca3d_tubes, target_points_mm,
+                                      zones_px)
+
+    p = p or Rca3dParams()
+    tubes, cam = rca3d_tubes(p), rca3d_camera(p)
+    photo = render_photo(project_coverage(tubes, cam), seed=seed)
+    folder = out / "rca3d"
+    folder.mkdir(parents=True, exist_ok=True)
+    img_path = folder / "image.png"
+    img_path.write_bytes(encode_png(photo[..., ::-1]))
+    rca = tubes["RCA"]
+    entry_mm = rca.points_mm[0]
+    direction = rca.points_mm[40] - entry_mm
+    direction /= np.linalg.norm(direction)
+    cath_mm = catheter_path(entry_mm, direction, 300.0, step_px=5.0)
+    sub = 10  # 0.5 mm spacing in the file
+    three_d = S.ThreeDDoc(
+        tubes=[S.TubeDoc(name=t.name, points_mm=[tuple(round(float(v), 3) for v in q) for q in t.points_mm[::sub]],
+                         radii_mm=[round(float(r), 4) for r in t.radii_mm[::sub]]) for t in tubes.values()],
+        camera=cam.to_doc(), entry_mm=tuple(round(float(v), 3) for v in entry_mm),
+        catheter_path_mm=[tuple(round(float(v), 3) for v in q) for q in cath_mm])
+    centre = np.vstack([t.points_mm for t in tubes.values()]).mean(axis=0)
+    mm_per_px = round(float(cam.mm_per_px_at(centre)), 4)
+    targets = {k: tuple(cam.project(v)) for k, v in target_points_mm(tubes, p).items()}
+    ph = import_image(img_path, folder, entry_px=tuple(cam.project(entry_mm)), mm_per_px=mm_per_px, name="rca3d",
+                      targets=targets, three_d=three_d, zones=zones_px(tubes, cam, p),
+                      description="3D RCA tree with wavy walls seen by a perspective camera (scripts/make_phantoms.py)")
+    truth = TreeTruth(entry_px=cam.project(entry_mm),
+                      bifurcations_px=np.array([cam.project(t.points_mm[0]) for t in tubes.values() if t.parent]),
+                      ends_px=np.array([cam.project(t.points_mm[-1]) for t in tubes.values()]),
+                      lengths_px={"RCA": float(np.linalg.norm(np.diff(cam.project(rca.points_mm), axis=0), axis=1).sum())},
+                      targets_px=targets)
+    report = compare_topology(ph, truth)
+    print(report.text())
+    for row in ph.summary_rows():
+        print("  ".join(row))
+    print("stages:", ph.stages)
+    if not report.ok:
+        sys.exit("rca3d: imported topology differs from the projected parametric one")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--out", type=Path, default=Path(__file__).resolve().parent.parent / "phantoms")
@@ -55,6 +101,8 @@ def main() -> None:
     a = ap.parse_args()
     if a.only in (None, "lad2d"):
         make_lad2d(a.out)
+    if a.only in (None, "rca3d"):
+        make_rca3d(a.out)
 
 
 if __name__ == "__main__":

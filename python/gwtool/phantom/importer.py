@@ -17,7 +17,7 @@ DEFAULT_MM_PER_PX = 0.25
 def import_image(image_path: str | Path, out_dir: str | Path | None = None, entry_px=None,
                  mm_per_px: float | None = None, polarity: str = "auto", name: str | None = None,
                  description: str = "", depth_mm: float = 3.0, targets: dict | None = None,
-                 zones: dict | None = None, preview: bool = True, write: bool = True):
+                 zones: dict | None = None, three_d=None, preview: bool = True, write: bool = True):
     """Segment `image_path`, build the phantom and (if `write`) save its folder; returns the Phantom.
 
     Nothing is written unless every step succeeded; `ph.warnings` lists what the user should know
@@ -40,7 +40,7 @@ def import_image(image_path: str | Path, out_dir: str | Path | None = None, entr
                        mm_per_px=mm_per_px, depth_mm=depth_mm,
                        entry_px=None if entry_px is None else (float(entry_px[0]), float(entry_px[1])),
                        targets=None if targets is None else {k: S.TargetDoc(position_px=tuple(v)) for k, v in targets.items()},
-                       zones=zones)
+                       zones=zones, three_d=three_d)
     ph = Phantom.from_mask(seg.mask, doc, image=img, path=image_path)
     ph.warnings = warnings + ph.warnings
     ph.doc.description = description or f"imported from {image_path.name} ({seg.channel} channel, {seg.polarity} vessels)"

@@ -71,6 +71,21 @@ class Phantom:
 
         return Camera.from_doc(self.doc.three_d.camera)
 
+    @property
+    def entry_mm(self) -> np.ndarray:
+        """Ostium in world mm (3,): the 3D tree's ostium, or (x, y, 0) * mm_per_px in 2D."""
+        if self.doc.three_d is not None:
+            return np.asarray(self.doc.three_d.entry_mm, float)
+        return np.array([*(self.entry_px * self.mm_per_px), 0.0])
+
+    @property
+    def catheter_path_mm(self) -> np.ndarray:
+        """Catheter centreline in world mm (k, 3), last point = entry (2D: the pixel path scaled, z = 0)."""
+        if self.doc.three_d is not None:
+            return np.asarray(self.doc.three_d.catheter_path_mm, float)
+        p = self.catheter_path_px * self.mm_per_px
+        return np.column_stack([p, np.zeros(len(p))])
+
     def project(self, points_mm) -> np.ndarray:
         """Image pixels (k, 2) of points in mm: the camera for 3D, x/mm_per_px, y/mm_per_px for 2D."""
         p = np.asarray(points_mm, float)

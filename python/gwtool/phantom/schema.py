@@ -116,8 +116,12 @@ class CameraDoc(_Strict):
 
 
 class ThreeDDoc(_Strict):
+    """A 3D phantom: the centreline tree in mm (the simulator's lumen) and the camera that images it."""
+
     tubes: list[TubeDoc]
     camera: CameraDoc
+    entry_mm: Point3
+    catheter_path_mm: list[Point3] = Field(description="straight catheter back from the ostium, last point = entry")
 
 
 class PhantomDoc(_Strict):
