@@ -163,3 +163,23 @@ def test_folder_of_another_version_or_phantom_is_refused_untouched(env, tmp_path
     with pytest.raises(GwtoolError, match="episode_00001.npz: truncated or corrupt"):
         RecordingSession(env, tmp_path, TARGETS)
     assert p.read_bytes() == before[:200]
+
+
+def test_operator_reaching_the_goal_writes_a_successful_episode(tmp_path):
+    """Commands chosen by the scripted expert stand in for the operator's keys (about 60 steps)."""
+    from gwtool.env import GuidewireEnv
+    from gwtool.recorder.listing import summarise_folder
+
+    env = GuidewireEnv(phantom="lad2d", targets=["prox-side"], seed=0, render_mode="rgb_array")
+    s = RecordingSession(env, tmp_path, ["prox-side"], episodes_per_target=1, seed=0)
+    s.start()
+    while s.running:
+        st = s.command(env.expert_action())
+    assert st["status"] == "finished" and st["last_result"]["success"]
+    ep = load_episode(tmp_path / "episode_00001.npz")
+    assert ep.success and ep.terminated and not ep.truncated and ep.terminal_reason == "goal"
+    assert np.linalg.norm(ep.tip_px[-1] - env.specs["prox-side"].goal_px) <= env.specs["prox-side"].goal_radius_px + 1e-6
+    assert np.linalg.norm(ep.tip_px[0] - env.specs["prox-side"].goal_px) > 3 * env.specs["prox-side"].goal_radius_px
+    assert ep.rewards[-1] == 0.0 and 10 < ep.steps < 500
+    row = summarise_folder(tmp_path).overall
+    assert (row.episodes, row.successes, row.steps_mean, row.steps_sd) == (1, 1, float(ep.steps), 0.0)

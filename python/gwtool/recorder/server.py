@@ -64,6 +64,9 @@ def static_text(name: str) -> bytes:
 class _Handler(BaseHTTPRequestHandler):
     server: "RecorderServer"
     protocol_version = "HTTP/1.1"
+    # headers and body go out in two writes; with Nagle on, the second waits for the client's delayed
+    # ACK (~40 ms), which alone would break the 100 ms key-to-view budget
+    disable_nagle_algorithm = True
 
     def log_message(self, format: str, *args: Any) -> None:  # keep the operator's terminal for progress
         pass
