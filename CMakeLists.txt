@@ -14,6 +14,15 @@ if(NOT Eigen3_FOUND)
 endif()
 
 set(PYBIND11_FINDPYTHON ON)
+find_package(Python COMPONENTS Interpreter Development.Module REQUIRED)
+if(NOT pybind11_DIR)
+  # pip's pybind11 ships its CMake config inside the Python package.
+  execute_process(COMMAND "${Python_EXECUTABLE}" -m pybind11 --cmakedir
+                  OUTPUT_VARIABLE _pybind11_dir OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET)
+  if(_pybind11_dir)
+    set(pybind11_DIR "${_pybind11_dir}")
+  endif()
+endif()
 find_package(pybind11 CONFIG REQUIRED)
 
 file(GLOB RODSIM_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cpp/rodsim/*.cpp)

@@ -1,0 +1,187 @@
+// The free space the rod lives in, as a set of signed distance functions ("surfaces"), each
+// positive in free space: a 2D lumen (mask SDF) confined between two channel plates, or a 3D
+// tube tree, each united with the guiding catheter's interior (max of the SDFs); plus planes
+// and cylinders for validation set-ups. Contact is an IPC barrier on d = sdf - r per sample.
+#pragma once
+#include <vector>
+#include "sdf2d.hpp"
+#include "tubes.hpp"
+
+namespace rodsim {
+
+struct SurfacePoint {
+  double d;     // signed distance, positive in free space [m]
+  Vec3 grad;    // gradient of d
+  Mat3 hess;    // Hessian of d
+};
+
+struct Plane {
+  Vec3 point, normal;  // free side: normal . (p - point) > 0
+  double mu_s, mu_k;   // < 0: use the rod's per-edge coefficients
+};
+
+struct Cylinder {
+  Vec3 point, axis;  // solid cylinder; free space outside radius
+  double radius;
+  double mu_s, mu_k;
+};
+
+enum class SurfaceKind { LumenWall, PlateTop, PlateBottom, TubeLumen, Catheter, Plane, Cylinder };
+
+class Environment {
+ public:
+  static constexpr int kMaxSurfaces = 16;
+
+  void set_lumen2d(Sdf2d sdf, double depth) {
+    sdf2d_ = std::move(sdf);
+    depth_ = depth;
+    tubes_ = TubeSet();
+    rebuild();
+  }
+  void set_tube_lumen(TubeSet tubes) {
+    tubes_ = std::move(tubes);
+    sdf2d_ = Sdf2d();
+    rebuild();
+  }
+  void set_catheter(TubeSet cath) {
+    cath_ = std::move(cath);
+    rebuild();
+  }
+  void clear_lumen() {
+    sdf2d_ = Sdf2d();
+    tubes_ = TubeSet();
+    cath_ = TubeSet();
+    rebuild();
+  }
+  void add_plane(const Plane& p) {
+    planes_.push_back(p);
+    rebuild();
+  }
+  void add_cylinder(const Cylinder& c) {
+    cylinders_.push_back(c);
+    rebuild();
+  }
+  void clear_obstacles() {
+    planes_.clear();
+    cylinders_.clear();
+    rebuild();
+  }
+
+  int count() const { return static_cast<int>(kinds_.size()); }
+  SurfaceKind kind(int k) const { return kinds_[k]; }
+  // Friction coefficients of surface k, negative when the rod's own apply.
+  double mu_s(int k) const { return mus_[k]; }
+  double mu_k(int k) const { return muk_[k]; }
+  bool has_lumen() const { return !sdf2d_.empty() || !tubes_.empty() || !cath_.empty(); }
+  const Sdf2d& sdf2d() const { return sdf2d_; }
+  const TubeSet& tubes() const { return tubes_; }
+  const TubeSet& catheter() const { return cath_; }
+  double depth() const { return depth_; }
+
+  // Evaluate every surface at p into out[0 .. count()). Derivatives only if derivs.
+  void evaluate(const Vec3& p, bool derivs, SurfacePoint* out) const {
+    TubeSample cs;
+    const bool has_cath = !cath_.empty();
+    if (has_cath) cs = cath_.eval(p, derivs);
+    int k = 0;
+    auto unite = [&](SurfacePoint& sp) {
+      if (has_cath && cs.value > sp.d) {
+        sp.d = cs.value;
+        sp.grad = cs.grad;
+        sp.hess = cs.hess;
+      }
+    };
+    if (!sdf2d_.empty()) {
+      SurfacePoint& w = out[k++];
+      if (derivs) {
+        const Sdf2dSample s = sdf2d_.eval(p.x(), p.y());
+        w.d = s.value;
+        w.grad = Vec3(s.grad.x(), s.grad.y(), 0.0);
+        w.hess.setZero();
+        w.hess.topLeftCorner<2, 2>() = s.hess;
+      } else {
+        w.d = sdf2d_.value(p.x(), p.y());
+      }
+      unite(w);
+      SurfacePoint& top = out[k++];
+      top.d = 0.5 * depth_ - p.z();
+      if (derivs) {
+        top.grad = Vec3(0, 0, -1);
+        top.hess.setZero();
+      }
+      unite(top);
+      SurfacePoint& bot = out[k++];
+      bot.d = 0.5 * depth_ + p.z();
+      if (derivs) {
+        bot.grad = Vec3(0, 0, 1);
+        bot.hess.setZero();
+      }
+      unite(bot);
+    } else if (!tubes_.empty()) {
+      SurfacePoint& w = out[k++];
+      const TubeSample s = tubes_.eval(p, derivs);
+      w.d = s.value;
+      w.grad = s.grad;
+      w.hess = s.hess;
+      unite(w);
+    } else if (has_cath) {
+      SurfacePoint& w = out[k++];
+      w.d = cs.value;
+      w.grad = cs.grad;
+      w.hess = cs.hess;
+    }
+    for (const Plane& pl : planes_) {
+      SurfacePoint& s = out[k++];
+      s.d = pl.normal.dot(p - pl.point);
+      if (derivs) {
+        s.grad = pl.normal;
+        s.hess.setZero();
+      }
+    }
+    for (const Cylinder& c : cylinders_) {
+      SurfacePoint& s = out[k++];
+      const Vec3 w = p - c.point;
+      const Vec3 radial = w - w.dot(c.axis) * c.axis;
+      const double rho = std::max(radial.norm(), 1e-12);
+      s.d = rho - c.radius;
+      if (derivs) {
+        const Vec3 n = radial / rho;
+        s.grad = n;
+        s.hess = (Mat3::Identity() - c.axis * c.axis.transpose() - n * n.transpose()) / rho;
+      }
+    }
+  }
+
+ private:
+  void rebuild() {
+    kinds_.clear();
+    mus_.clear();
+    muk_.clear();
+    auto push = [&](SurfaceKind k, double ms, double mk) {
+      kinds_.push_back(k);
+      mus_.push_back(ms);
+      muk_.push_back(mk);
+    };
+    if (!sdf2d_.empty()) {
+      push(SurfaceKind::LumenWall, -1, -1);
+      push(SurfaceKind::PlateTop, -1, -1);
+      push(SurfaceKind::PlateBottom, -1, -1);
+    } else if (!tubes_.empty()) {
+      push(SurfaceKind::TubeLumen, -1, -1);
+    } else if (!cath_.empty()) {
+      push(SurfaceKind::Catheter, -1, -1);
+    }
+    for (const Plane& p : planes_) push(SurfaceKind::Plane, p.mu_s, p.mu_k);
+    for (const Cylinder& c : cylinders_) push(SurfaceKind::Cylinder, c.mu_s, c.mu_k);
+  }
+
+  Sdf2d sdf2d_;
+  double depth_ = 0.0;
+  TubeSet tubes_, cath_;
+  std::vector<Plane> planes_;
+  std::vector<Cylinder> cylinders_;
+  std::vector<SurfaceKind> kinds_;
+  std::vector<double> mus_, muk_;
+};
+
+}  // namespace rodsim

@@ -1,0 +1,258 @@
+"""The guidewire driven by the robot: a rod laid along the guiding catheter with its tip at the
+ostium, the proximal end advanced/retracted and rotated by the roller drive (prescribed base),
+inside a 2D or 3D lumen united with the catheter interior.
+
+Only the distal part (length_mm, default 200 mm) is simulated; the rest of the wire outside the
+phantom is the prescribed drive. Each command is ramped over `substeps` implicit steps spanning
+`command_duration_s` simulated seconds.
+"""
+
+from __future__ import annotations
+
+import copy
+from collections import deque
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from .lumen import Catheter, Lumen2D, TubeTree
+from .simulator import RodDescription, SimParams, Simulator, StepResult
+
+MM = 1e-3
+
+
+@dataclass(frozen=True)
+class Command:
+    """One robot command: advance (+) / retract (-) at the roller [mm], rotate (signed) [deg]."""
+
+    advance_mm: float = 0.0
+    rotate_deg: float = 0.0
+
+
+@dataclass
+class Flags:
+    """stuck: over the last `stuck_window` forward commands the tip moved less than `stuck_ratio`
+    of the advance applied at the roller. folded: some distal tangent (within fold_window_mm of
+    the tip) turns more than fold_angle_deg away from the tip tangent (the wire doubled back or
+    prolapsed). sim_error: the last command failed even at the smallest step and was rolled back."""
+
+    stuck: bool = False
+    folded: bool = False
+    sim_error: bool = False
+
+
+@dataclass
+class WireConfig:
+    """Discretisation and drive settings (paper: 0.4 mm / 33 deg per command at the roller)."""
+
+    length_mm: float = 200.0  # simulated distal length
+    tip_spacing_mm: float = 1.0
+    shaft_spacing_mm: float = 5.0
+    substeps: int = 2
+    command_duration_s: float = 0.1
+    settle_commands: int = 3  # zero commands run at construction to reach equilibrium
+    base_nodes: int = 2  # nodes held by the drive (plus the first edge's twist)
+    stuck_window: int = 5
+    stuck_ratio: float = 0.1
+    fold_angle_deg: float = 120.0
+    fold_window_mm: float = 30.0
+
+
+@dataclass
+class _History:
+    forward: deque = field(default_factory=lambda: deque(maxlen=64))  # (advance_mm, tip before) per forward command
+
+
+class Wire:
+    """Guidewire in a lumen + catheter, stepped by robot commands (see module docstring)."""
+
+    def __init__(
+        self,
+        device: Any,
+        lumen: Lumen2D | TubeTree | None,
+        catheter: Catheter,
+        tip_offset_mm: float = 0.0,
+        seed: int = 0,
+        config: WireConfig | None = None,
+        params: SimParams | None = None,
+        **overrides: Any,
+    ) -> None:
+        cfg = _replace(config or WireConfig(), overrides)
+        self.config = cfg
+        self.seed = seed  # the simulation is deterministic; kept for provenance
+        if not isinstance(catheter, Catheter):
+            raise ValueError(f"catheter: expected a Catheter, got {type(catheter).__name__}")
+        if not np.isfinite(tip_offset_mm):
+            raise ValueError("tip_offset_mm: must be finite")
+        desc = self._description(device, cfg)
+        radius = float(desc.radius_mm.max())
+        if 0.5 * catheter.inner_diameter_mm <= radius:
+            raise ValueError(
+                f"inner_diameter_mm: catheter inner radius {0.5 * catheter.inner_diameter_mm:g} mm does not admit the wire radius {radius:g} mm"
+            )
+        if isinstance(lumen, Lumen2D):
+            if lumen.max_half_width_mm <= radius:
+                raise ValueError(
+                    f"radius_mm: the wire (radius {radius:g} mm) is thicker than the lumen (largest half-width {lumen.max_half_width_mm:.3g} mm)"
+                )
+            if 0.5 * lumen.depth_mm <= radius:
+                raise ValueError(f"depth_mm: channel depth {lumen.depth_mm:g} mm is thinner than the wire ({2 * radius:g} mm)")
+        elif isinstance(lumen, TubeTree):
+            if lumen.max_radius_mm <= radius:
+                raise ValueError(f"radius_mm: the wire (radius {radius:g} mm) is thicker than every vessel (max radius {lumen.max_radius_mm:g} mm)")
+        elif lumen is not None:
+            raise ValueError(f"lumen: expected Lumen2D or TubeTree, got {type(lumen).__name__}")
+
+        # Lay the wire along the catheter, tip at the ostium (+ tip_offset), shaft extended back.
+        L = float(np.sum(np.linalg.norm(np.diff(desc.rest_positions_mm, axis=0), axis=1)))
+        cath = catheter.extended(L - tip_offset_mm + 50.0)
+        self.catheter = cath
+        arc = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(desc.rest_positions_mm, axis=0), axis=1))]
+        s_tip = cath.length_mm + tip_offset_mm
+        pos = cath.points_at(s_tip - (L - arc))
+        desc = copy.copy(desc)
+        desc.positions_mm = pos
+        self.description = desc
+        self.sim = Simulator(desc, params or SimParams())
+        self.sim.set_lumen(lumen, cath)
+        if self.sim.clearance_mm <= 0.0:
+            raise ValueError(
+                f"tip_offset_mm: the wire starts outside the lumen (gap {self.sim.clearance_mm:.3g} mm); "
+                "the catheter tip must lie inside the lumen"
+            )
+        self.sim.core.set_drive(cath.path_mm * MM, (s_tip - L) * MM, int(cfg.base_nodes))
+        self.lumen = lumen
+        self._hist = _History()
+        self.flags = Flags()
+        self.max_wall_force = 0.0
+        self.newton_iterations = 0
+        self.last_result: StepResult | None = None
+        self._edge_len = np.diff(arc)
+        for _ in range(cfg.settle_commands):
+            self._run(0.0, 0.0)
+        self.flags = Flags(sim_error=self.flags.sim_error)
+
+    @staticmethod
+    def _description(device: Any, cfg: WireConfig) -> RodDescription:
+        if isinstance(device, RodDescription):
+            return device
+        if hasattr(device, "discretise"):
+            return device.discretise(length_mm=cfg.length_mm, tip_spacing_mm=cfg.tip_spacing_mm, shaft_spacing_mm=cfg.shaft_spacing_mm)
+        raise ValueError(f"device: expected a Device or RodDescription, got {type(device).__name__}")
+
+    # ----- commands ------------------------------------------------------------
+    def _run(self, advance_mm: float, rotate_deg: float) -> StepResult:
+        cfg = self.config
+        r = self.sim.core.command(advance_mm * MM, np.deg2rad(rotate_deg), int(cfg.substeps), float(cfg.command_duration_s))
+        res = StepResult.from_core(r)
+        self.last_result = res
+        self.sim.sim_error = not res.ok
+        self.max_wall_force = res.max_wall_force
+        self.newton_iterations = res.iterations
+        self.flags.sim_error = not res.ok
+        return res
+
+    def step(self, command: Command) -> StepResult:
+        """Apply one robot command (ramped over the substeps) and update the flags."""
+        adv, rot = float(command.advance_mm), float(command.rotate_deg)
+        if not (np.isfinite(adv) and np.isfinite(rot)):
+            raise ValueError("command: advance_mm and rotate_deg must be finite")
+        tip_before = self.tip_position
+        res = self._run(adv, rot)
+        self._update_flags(adv, tip_before)
+        return res
+
+    def advance(self, mm: float) -> StepResult:
+        return self.step(Command(advance_mm=mm))
+
+    def rotate(self, deg: float) -> StepResult:
+        return self.step(Command(rotate_deg=deg))
+
+    def _update_flags(self, adv: float, tip_before: np.ndarray) -> None:
+        cfg = self.config
+        h = self._hist.forward
+        if adv > 0 and self.last_result is not None and self.last_result.ok:
+            h.append((adv, tip_before))
+            if len(h) >= cfg.stuck_window:
+                recent = list(h)[-cfg.stuck_window :]
+                pushed = sum(a for a, _ in recent)
+                moved = float(np.linalg.norm(self.tip_position - recent[0][1]))
+                self.flags.stuck = moved < cfg.stuck_ratio * pushed
+        elif adv < 0:
+            h.clear()
+            self.flags.stuck = False
+        self.flags.folded = self._folded()
+
+    def _folded(self) -> bool:
+        x = self.positions
+        t = np.diff(x, axis=0)
+        t /= np.linalg.norm(t, axis=1, keepdims=True)
+        from_tip = np.cumsum(self._edge_len[::-1])[::-1]  # arc length from each edge's start to the tip
+        window = from_tip <= self.config.fold_window_mm
+        cosang = t[window] @ t[-1]
+        return bool(np.any(cosang < np.cos(np.deg2rad(self.config.fold_angle_deg))))
+
+    # ----- state -----------------------------------------------------------------
+    @property
+    def n_nodes(self) -> int:
+        return self.sim.n_nodes
+
+    @property
+    def positions(self) -> np.ndarray:
+        return self.sim.positions
+
+    @property
+    def twist(self) -> np.ndarray:
+        return self.sim.twist
+
+    @property
+    def tip_position(self) -> np.ndarray:
+        return self.sim.positions[-1]
+
+    @property
+    def tip_direction(self) -> np.ndarray:
+        x = self.sim.positions
+        d = x[-1] - x[-2]
+        return d / np.linalg.norm(d)
+
+    @property
+    def contact_normal_forces(self) -> np.ndarray:
+        return self.sim.contact_normal_forces
+
+    @property
+    def friction_forces(self) -> np.ndarray:
+        return self.sim.friction_forces
+
+    @property
+    def inserted_mm(self) -> float:
+        return float(self.sim.core.drive_state()[2]) * 1e3
+
+    @property
+    def roller_deg(self) -> float:
+        return float(np.rad2deg(self.sim.core.drive_state()[3]))
+
+    @property
+    def sim_time_s(self) -> float:
+        return self.sim.time
+
+    @property
+    def clearance_mm(self) -> float:
+        return self.sim.clearance_mm
+
+    def snapshot(self) -> Any:
+        return (self.sim.snapshot(), copy.deepcopy(self._hist), copy.copy(self.flags), self.max_wall_force, self.newton_iterations)
+
+    def restore(self, snap: Any) -> None:
+        core, hist, flags, force, its = snap
+        self.sim.restore(core)
+        self._hist = copy.deepcopy(hist)
+        self.flags = copy.copy(flags)
+        self.max_wall_force = force
+        self.newton_iterations = its
+
+
+def _replace(cfg: WireConfig, overrides: dict) -> WireConfig:
+    from dataclasses import replace
+
+    return replace(cfg, **overrides)
