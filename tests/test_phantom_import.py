@@ -118,3 +118,37 @@ def test_entry_found_on_border_and_given_entry(tmp_path):
     assert np.linalg.norm(given.entry_px - tree["a"].points_mm[-1]) < 10.0
     assert given.catheter_path_px[-1] == pytest.approx(given.entry_px)
 
+
+
+def test_photo_with_reflections_and_clutter(tmp_path):
+    """Specular highlights inside the channels (holes in the dark lumen) and printed clutter on the plate."""
+    tree = sample_tree(tree_specs(), step_mm=0.05)
+    cov = coverage_from_supersampled(rasterise(tree, (360, 360), 1.0, 4), 4)
+    img = np.ascontiguousarray(render_variant(cov, "photo", seed=5))
+    rng = np.random.default_rng(5)
+    main = tree["main"].points_mm
+    for i in rng.choice(np.arange(200, len(main) - 200, 50), 8, replace=False):  # glints on the main vessel
+        c = tuple(int(v) for v in main[i])
+        cv2.ellipse(img, c, (3, 1), float(rng.uniform(0, 180)), 0, 360, (250, 250, 245), -1)
+    cv2.putText(img, "PCI TRAINER 2D", (150, 340), cv2.FONT_HERSHEY_SIMPLEX, 0.5, (60, 60, 70), 1)
+    cv2.rectangle(img, (300, 10), (350, 40), (90, 90, 200), 2)  # a sticker outline
+    path = tmp_path / "glints.png"
+    cv2.imwrite(str(path), img[..., ::-1])
+    ph = import_image(path, write=False, mm_per_px=1.0)
+    rep = compare_topology(ph, tree_truth(tree_specs(), tree, 1.0))
+    assert rep.ok, rep.text()
+    assert any("disconnected" in w for w in ph.warnings)
+
+
+def test_loop_is_reported_and_cut(tmp_path):
+    """A collateral joining two branches makes a cycle: imported as a spanning tree from the entry, with a warning."""
+    specs = y_specs(60.0)
+    tree = sample_tree(specs, step_mm=0.05)
+    mask = rasterise(tree, (320, 320), 1.0)
+    a, b = tree["main"].points_mm[int(230 / 0.05)], tree["side"].points_mm[int(130 / 0.05)]
+    cv2.line(mask, tuple(int(v) for v in a), tuple(int(v) for v in b), 1, 7)
+    path = tmp_path / "loop.png"
+    cv2.imwrite(str(path), mask * 255)
+    ph = import_image(path, write=False, mm_per_px=1.0)
+    assert any("loop" in w for w in ph.warnings)
+    assert ph.graph.number_of_edges() == ph.graph.number_of_nodes() - 1

@@ -223,3 +223,29 @@ def test_bad_phantom_yaml_for_build_and_show(lad, tmp_path, monkeypatch, capsys)
             assert code == 2 and len(err.strip().splitlines()) == 1 and msg in err, (name, cmd, err)
     code, err = _cli(monkeypatch, capsys, "phantom", "show", str(tmp_path / "nope"))
     assert code == 2 and "no such phantom" in err
+
+
+def test_cli_list_show_and_build_from_a_minimal_yaml(lad, tmp_path, monkeypatch, capsys):
+    monkeypatch.setattr(sys, "argv", ["gwtool", "phantom", "list"])
+    from gwtool.cli.main import main
+
+    with pytest.raises(SystemExit) as exc:
+        main()
+    listing = capsys.readouterr().out
+    assert exc.value.code == 0 and "lad2d\t2D\t5 targets" in listing and "rca3d\t3D\t6 targets" in listing
+    # a hand-written phantom: a mask and four lines of YAML; build derives the rest
+    folder = tmp_path / "mine"
+    folder.mkdir()
+    cv2.imwrite(str(folder / "mask.png"), lad.mask.astype(np.uint8) * 255)
+    (folder / "phantom.yaml").write_text("name: mine\nmm_per_px: 0.25\nentry_px: [20, 64]\n"
+                                         "targets:\n  goal: {position_px: [330, 350]}\n")
+    code, err = _cli(monkeypatch, capsys, "phantom", "show", str(folder))
+    assert code == 2 and "run `gwtool phantom build`" in err
+    monkeypatch.setattr(sys, "argv", ["gwtool", "phantom", "build", str(folder)])
+    with pytest.raises(SystemExit) as exc:
+        main()
+    shown = capsys.readouterr().out
+    assert exc.value.code == 0 and "goal" in shown and (folder / "preview.png").is_file()
+    ph = Phantom.load(folder)
+    assert ph.targets["goal"].zone == "distal" and ph.stages["distal"] == ["goal"]
+    assert ph.targets["goal"].path_length_px == pytest.approx(lad.targets["dist-main"].path_length_px, abs=25)
