@@ -52,8 +52,7 @@ function tick() {
   $("elapsed").textContent = (state.elapsed_s + extra).toFixed(1) + " s";
 }
 
-async function send(op) {
-  const t0 = performance.now();
+async function send(op, t0) {
   const path = COMMANDS.has(op) ? "/api/command" : "/api/" + op;
   const body = COMMANDS.has(op) ? JSON.stringify({ action: op }) : "{}";
   try {
@@ -61,6 +60,8 @@ async function send(op) {
     const data = await res.json();
     if (!res.ok) { $("message").textContent = data.error || res.statusText; return; }
     render(data);
+    // key press (queue wait included) to both new frames decoded and ready to paint
+    await Promise.all([$("view").decode(), $("window").decode()]).catch(() => {});
     $("latency").textContent = Math.round(performance.now() - t0) + " ms";
   } catch (err) {
     $("status").textContent = "server stopped";
@@ -71,13 +72,16 @@ async function send(op) {
 async function pump() {
   if (busy) return;
   busy = true;
-  while (queue.length) await send(queue.shift());
+  while (queue.length) {
+    const [op, t0] = queue.shift();
+    await send(op, t0);
+  }
   busy = false;
 }
 
 function enqueue(op, repeat) {
   if (repeat && queue.length >= MAX_QUEUE) return;
-  queue.push(op);
+  queue.push([op, performance.now()]);
   pump();
 }
 
