@@ -8,7 +8,7 @@ from gwtool.errors import GwtoolError
 from gwtool.phantom import schema as S
 from gwtool.phantom.graph import GraphParams, centreline_graph, radius_field
 from gwtool.phantom.targets import TargetParams, default_stages, default_target_positions, make_target
-from gwtool.phantom.vessels import _direction, find_entry, nearest_end, orient_tree, vessel_polyline
+from gwtool.phantom.vessels import direction_along, find_entry, nearest_end, orient_tree, vessel_polyline
 from gwtool.phantom.zones import default_zones
 
 
@@ -46,7 +46,7 @@ def build_phantom(mask: np.ndarray, doc: S.PhantomDoc, image: np.ndarray | None 
     if first is None:
         raise GwtoolError("the entry has no vessel attached", path)
     e_xy = t.nodes[entry]["xy"]
-    direction = _direction(first["polyline"], max(10.0, 3.0 * t.nodes[entry]["radius"]))
+    direction = direction_along(first["polyline"], max(10.0, 3.0 * t.nodes[entry]["radius"]))
     cath = catheter_path(e_xy, direction, doc.catheter.length_mm / doc.mm_per_px)
     main_len = vessels[0].length_px
     zones = ({k: list(v) for k, v in doc.zones.items()} if doc.zones

@@ -4,8 +4,6 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import numpy as np
-
 from gwtool.errors import GwtoolError
 from gwtool.phantom import schema as S
 from gwtool.phantom.image_io import read_image

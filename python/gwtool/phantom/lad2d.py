@@ -11,7 +11,7 @@ coronary arteries (main 3.5 -> 2.5 mm); 0.25 mm/px so the 0.89 mm wire is ~3.6 p
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 from gwtool.phantom.generate import Narrowing, VesselSpec
 
@@ -27,7 +27,6 @@ class Lad2dParams:
     med_side_ostium_mm: float = 1.5
     distal_obstruction_mm: float = 1.3
     zones_mm: tuple[float, float] = (36.0, 86.0)  # proximal|medial and medial|distal boundaries along the main vessel
-    extra: dict = field(default_factory=dict)
 
 
 def lad2d_specs(p: Lad2dParams | None = None) -> list[VesselSpec]:

@@ -9,21 +9,14 @@ from __future__ import annotations
 
 import hashlib
 import os
-import shutil
-import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import networkx as nx
 import numpy as np
 
-from gwtool.errors import GwtoolError
 from gwtool.phantom import schema as S
-from gwtool.phantom.targets import Target, TargetParams
-
-
-def _pts(a) -> list[tuple[float, float]]:
-    return [(round(float(x), 2), round(float(y), 2)) for x, y in np.asarray(a, float).reshape(-1, 2)]
+from gwtool.phantom.targets import Target
 
 
 @dataclass

@@ -9,7 +9,7 @@ Coordinates in mm: x right, y down, z away from the camera.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 from scipy.interpolate import splev, splprep
@@ -39,7 +39,6 @@ class Rca3dParams:
     focal_px: float = 600.0
     size_px: int = 560
     step_mm: float = 0.05
-    extra: dict = field(default_factory=dict)
 
 
 # name: (parent, origin arc length on the parent (mm), control points (mm), diameters (proximal, distal))

@@ -29,7 +29,7 @@ class Vessel:
     mean_radius_px: float
 
 
-def _direction(poly: np.ndarray, reach: float, from_end: bool = False) -> np.ndarray:
+def direction_along(poly: np.ndarray, reach: float, from_end: bool = False) -> np.ndarray:
     """Unit direction over the first (or last) `reach` px of a polyline, pointing along it."""
     pts = poly[::-1] if from_end else poly
     seg = np.linalg.norm(np.diff(pts, axis=0), axis=1)
@@ -98,12 +98,12 @@ def orient_tree(g: nx.Graph, entry: int) -> tuple[nx.DiGraph, list[Vessel], list
             continue
         p = preds[0]
         r = max(t.nodes[n]["radius"], 1.0)
-        d_in = _direction(t.edges[p, n]["polyline"], 2.5 * r, from_end=True)
+        d_in = direction_along(t.edges[p, n]["polyline"], 2.5 * r, from_end=True)
         longest = max(t.edges[n, c]["length_px"] + down[c] for c in kids)
 
         def score(c) -> float:
             e = t.edges[n, c]
-            d_out = _direction(e["polyline"], 2.5 * r)
+            d_out = direction_along(e["polyline"], 2.5 * r)
             k = len(e["radii"])
             r_c = float(np.median(e["radii"][min(k - 1, int(2 * r)): max(min(k, int(6 * r)), 1)]))
             r_in = float(np.median(t.edges[p, n]["radii"][-max(1, int(6 * r)):]))
