@@ -328,3 +328,20 @@ def test_tensorboard_scalars(tmp_path):
     # the margin loss is on demonstration rows only: positive in pre-training (all rows are demos)
     assert all(e.value > 0 for e in pre)
     assert len(acc.Scalars("episode/steps")) == 4
+
+
+def test_resumed_run_reproduces_the_uninterrupted_one(tmp_path):
+    """Stopping at an episode boundary and resuming gives exactly the episodes of one continuous run:
+    networks, optimiser, replay, noise and sampling RNGs, WRA RNG and counters all come back."""
+    agent = {**SMALL_AGENT, "beta_steps": 500}
+    strip = (lambda t: [{k: v for k, v in r.items() if k != "wall_time_s"} for r in t])
+    train(tiny(episodes=8, yaml={"agent": agent}), tmp_path / "whole", progress=False)
+    train(tiny(episodes=4, yaml={"agent": agent}), tmp_path / "parts", progress=False)
+    train(None, tmp_path / "parts", resume=True, episodes=8, progress=False)
+    assert strip(rows(tmp_path / "parts" / "episodes.csv")) == strip(rows(tmp_path / "whole" / "episodes.csv"))
+    from gwtool.agent import read_checkpoint
+
+    whole, parts = (read_checkpoint(tmp_path / n / "model.pt") for n in ("whole", "parts"))
+    assert whole["updates"] == parts["updates"] > 0
+    for name, tensor in whole["online"].items():  # bit-identical networks after the same updates
+        assert torch.equal(tensor, parts["online"][name]), name
