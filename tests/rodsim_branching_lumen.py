@@ -12,16 +12,16 @@ import numpy as np
 
 MM_PER_PX = 0.025
 DEPTH_MM = 3.0
-WIDTH_MM, HEIGHT_MM = 60.0, 45.0
-OSTIUM_MM = np.array([1.0, 20.0])
+WIDTH_MM, HEIGHT_MM = 65.0, 45.0
+OSTIUM_MM = np.array([6.0, 20.0])  # the trunk starts 5 mm inside the image: walls all round it
 CATHETER_INNER_DIAMETER_MM = 1.8
 # (start, end, radius) in mm: trunk, two main branches, two side branches.
 VESSELS = [
-    ((0.0, 20.0), (20.0, 20.0), 1.6),
-    ((20.0, 20.0), (45.0, 8.0), 1.3),
-    ((20.0, 20.0), (45.0, 32.0), 1.3),
-    ((32.5, 14.0), (55.0, 14.0), 1.0),
-    ((45.0, 32.0), (58.0, 40.0), 1.1),
+    ((5.0, 20.0), (25.0, 20.0), 1.6),
+    ((25.0, 20.0), (50.0, 8.0), 1.3),
+    ((25.0, 20.0), (50.0, 32.0), 1.3),
+    ((37.5, 14.0), (60.0, 14.0), 1.0),
+    ((50.0, 32.0), (63.0, 40.0), 1.1),
 ]
 
 
