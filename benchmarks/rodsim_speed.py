@@ -42,45 +42,50 @@ def command_sequence(n: int, seed: int = 0) -> list[Command]:
     return seq
 
 
-def measure(dev: Device, lumen: Lumen2D, cath: Catheter, commands: list[Command], warmup: int = 100) -> tuple[float, int, float]:
-    """(commands/s, nodes, mean Newton iterations per command) over `commands` after a warm-up."""
-    wire = Wire(dev, lumen, cath, tip_offset_mm=0.0, seed=0)
+def measure(dev: Device, lumen: Lumen2D, cath: Catheter, commands: list[Command], budget_s: float,
+            warmup: int = 20, **wire_overrides: float) -> tuple[float, int, float, int, int]:
+    """(commands/s, nodes, Newton iterations/command, commands timed, failed commands) after a warm-up;
+    timing stops after `budget_s` seconds of wall time (the same command sequence for every size)."""
+    wire = Wire(dev, lumen, cath, tip_offset_mm=0.0, seed=0, **wire_overrides)
     for c in commands[:warmup]:
         wire.step(c)
-    iters = 0
+    iters = failed = done = 0
     t0 = time.perf_counter()
     for c in commands[warmup:]:
-        wire.step(c)
+        failed += not wire.step(c).ok
         iters += wire.newton_iterations
+        done += 1
+        if time.perf_counter() - t0 > budget_s:
+            break
     elapsed = time.perf_counter() - t0
-    n_cmd = len(commands) - warmup
-    return n_cmd / elapsed, wire.positions.shape[0], iters / n_cmd
+    return done / elapsed, wire.positions.shape[0], iters / done, done, failed
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--commands", type=int, default=3000, help="timed commands per configuration")
+    parser.add_argument("--commands", type=int, default=3000, help="timed commands per configuration (at most)")
+    parser.add_argument("--budget", type=float, default=20.0, help="wall seconds per configuration (at most)")
     args = parser.parse_args()
     mask = branching_mask()
     lumen = Lumen2D(mask, MM_PER_PX, DEPTH_MM)
     cath = Catheter(catheter_path_mm(2000.0), inner_diameter_mm=CATHETER_INNER_DIAMETER_MM)
-    commands = command_sequence(args.commands + 100)
+    commands = command_sequence(args.commands + 20)
 
     dev = Device.default()
-    rate, nodes, iters = measure(dev, lumen, cath, commands)
-    print(f"default wire ({dev.name}): {nodes} nodes, {rate:.0f} commands/s, {iters:.2f} Newton iterations/command")
+    rate, nodes, iters, done, failed = measure(dev, lumen, cath, commands, args.budget)
+    print(f"default wire ({dev.name}): {nodes} nodes, {rate:.1f} commands/s over {done} commands, "
+          f"{iters:.1f} Newton iterations/command, {failed} failed (rolled back)")
 
     sizes, rates = [], []
+    spacing = 2.0
     for n in (50, 100, 200, 400, 800):
-        spacing = 2.0
-        scaled = Device.model_validate(dev.model_dump() | {
-            "length_mm": (n - 1) * spacing, "tip_spacing_mm": spacing, "shaft_spacing_mm": spacing,
-            "fine_length_mm": 0.0})
-        cmds = commands if n <= 200 else commands[: max(600, len(commands) * 200 // n)]
-        r, got, it = measure(scaled, lumen, cath, cmds)
+        # The same wire at 2 mm edges; the extra length lies in the guiding catheter.
+        r, got, it, done, failed = measure(dev, lumen, cath, commands, args.budget, length_mm=(n - 1) * spacing,
+                                           tip_spacing_mm=spacing, shaft_spacing_mm=spacing)
         sizes.append(got)
         rates.append(r)
-        print(f"  {got:4d} nodes (2 mm edges): {r:8.0f} commands/s, {1e6 / r:8.1f} us/command, {it:.2f} Newton it/command")
+        print(f"  {got:4d} nodes (2 mm edges): {r:8.1f} commands/s, {1e3 / r:8.2f} ms/command over {done} commands, "
+              f"{it:.1f} Newton it/command, {failed} failed")
     k = float(np.polyfit(np.log(sizes), np.log(1.0 / np.asarray(rates)), 1)[0])
     print(f"fitted cost ~ n^k over {sizes}: k = {k:.3f}  (targets: >= 5000 commands/s default, k <= 1.1)")
     print(f"commands_per_s={rate:.0f} nodes={nodes} exponent={k:.3f}")
