@@ -152,3 +152,18 @@ def test_loop_is_reported_and_cut(tmp_path):
     ph = import_image(path, write=False, mm_per_px=1.0)
     assert any("loop" in w for w in ph.warnings)
     assert ph.graph.number_of_edges() == ph.graph.number_of_nodes() - 1
+
+
+def test_entry_in_mid_vessel_splits_it(tmp_path):
+    path, tree, truth = _write(tmp_path, y_specs(50.0), (320, 320), "mask", ".png")
+    mid = tree["main"].points_mm[int(60 / 0.05)]  # 60 px downstream of the border end
+    ph = import_image(path, write=False, mm_per_px=1.0, entry_px=tuple(mid + [0.5, -0.5]))
+    assert np.linalg.norm(ph.entry_px - mid) < 2.0
+    assert any("mid-vessel" in w for w in ph.notes)
+    # the long way downstream is the main vessel; the 60 px stub back to the border is a side vessel
+    assert ph.vessels[0].length_px == pytest.approx(220.0, rel=0.03)
+    assert sorted(round(v.length_px / 10) for v in ph.vessels[1:]) == [6, 15]
+    # the catheter is laid back along the stub's direction, i.e. against the main vessel's direction
+    d = ph.entry_direction
+    main_dir = tree["main"].points_mm[-1] - tree["main"].points_mm[0]
+    assert d @ main_dir / np.linalg.norm(main_dir) > 0.99

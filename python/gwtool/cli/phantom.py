@@ -35,6 +35,8 @@ def _summary(ph, title: str) -> None:
     con.print(f"{w}x{h} px at {ph.mm_per_px:g} mm/px; entry ({ph.entry_px[0]:.1f}, {ph.entry_px[1]:.1f}); "
               f"{len(ph.vessels)} vessels, main {ph.main_length_px * ph.mm_per_px:.1f} mm; "
               f"stages: " + "; ".join(f"{k}=({', '.join(v)})" for k, v in ph.stages.items()), markup=False)
+    for note in ph.notes:
+        con.print(f"note: {note}", markup=False)
     for wmsg in ph.warnings:
         con.print(f"warning: {wmsg}", style="yellow", markup=False)
 

@@ -6,7 +6,7 @@ import numpy as np
 
 from gwtool.errors import GwtoolError
 from gwtool.phantom import schema as S
-from gwtool.phantom.graph import GraphParams, centreline_graph, radius_field
+from gwtool.phantom.graph import GraphParams, centreline_graph, radius_field, split_at
 from gwtool.phantom.targets import TargetParams, default_stages, default_target_positions, make_target
 from gwtool.phantom.vessels import direction_along, find_entry, nearest_end, orient_tree, vessel_polyline
 from gwtool.phantom.zones import default_zones
@@ -40,11 +40,20 @@ def build_phantom(mask: np.ndarray, doc: S.PhantomDoc, image: np.ndarray | None 
     if g.number_of_edges() == 0 or total < max(MIN_CENTRELINE_PX, 4.0 * float(radius.max())):
         raise GwtoolError(f"no vessel found (the lumen is a speck or blob: {total:.0f} px of centreline for "
                           f"{float(radius.max()):.0f} px radius)", path)
-    entry = nearest_end(g, entry_xy) if entry_xy is not None else find_entry(g, mask.shape)
+    notes = []
+    if entry_xy is None:
+        entry = find_entry(g, mask.shape)
+        notes.append(f"entry found automatically at ({g.nodes[entry]['xy'][0]:.0f}, {g.nodes[entry]['xy'][1]:.0f}) "
+                     f"(widest vessel end near the image border); pass --entry X,Y to choose another")
+    else:
+        entry = nearest_end(g, entry_xy)
+        if np.linalg.norm(g.nodes[entry]["xy"] - entry_xy) > 2.0 * g.nodes[entry]["radius"] + 6.0:
+            entry = split_at(g, entry_xy)  # an ostium in mid-vessel: the upstream part becomes a side branch
+            notes.append("entry is in mid-vessel: the vessel continues on both sides of the catheter tip")
     t, vessels, warnings = orient_tree(g, entry)
-    first = t.edges[entry, next(iter(t.successors(entry)))] if t.out_degree(entry) else None
-    if first is None:
+    if not vessels[0].edges:
         raise GwtoolError("the entry has no vessel attached", path)
+    first = t.edges[vessels[0].edges[0]]
     e_xy = t.nodes[entry]["xy"]
     direction = direction_along(first["polyline"], max(10.0, 3.0 * t.nodes[entry]["radius"]))
     cath = catheter_path(e_xy, direction, doc.catheter.length_mm / doc.mm_per_px)
@@ -67,7 +76,7 @@ def build_phantom(mask: np.ndarray, doc: S.PhantomDoc, image: np.ndarray | None 
     ph = Phantom(id=doc.name, mask=mask, mm_per_px=doc.mm_per_px, depth_mm=doc.depth_mm, entry_px=e_xy.copy(),
                  entry_direction=direction, catheter_path_px=cath,
                  catheter_inner_diameter_mm=doc.catheter.inner_diameter_mm, graph=t, vessels=vessels,
-                 zones=zones, targets=targets, stages=stages, doc=new_doc, image=image, warnings=warnings)
+                 zones=zones, targets=targets, stages=stages, doc=new_doc, image=image, warnings=warnings, notes=notes)
     from gwtool.phantom.persist import sync_doc
 
     sync_doc(ph)

@@ -162,3 +162,27 @@ def resample_polyline(poly: np.ndarray, step: float) -> np.ndarray:
     n = max(2, int(round(s[-1] / step)) + 1)
     si = np.linspace(0.0, s[-1], n)
     return np.column_stack([np.interp(si, s, poly[:, 0]), np.interp(si, s, poly[:, 1])])
+
+
+def split_at(g: nx.Graph, xy: np.ndarray) -> int:
+    """The node at the centreline point nearest `xy`, splitting its edge there if it is not an end."""
+    best = None
+    for u, v, d in g.edges(data=True):
+        dd = np.linalg.norm(d["polyline"] - xy, axis=1)
+        i = int(np.argmin(dd))
+        if best is None or dd[i] < best[0]:
+            best = (dd[i], u, v, i)
+    _, u, v, i = best
+    d = g.edges[u, v]
+    poly, radii, a = d["polyline"], d["radii"], d["start"]
+    b = v if a == u else u
+    if i == 0:
+        return a
+    if i == len(poly) - 1:
+        return b
+    n = max(g.nodes) + 1
+    g.add_node(n, xy=poly[i].copy(), radius=float(radii[i]))
+    g.remove_edge(u, v)
+    for (p, q), sl in (((a, n), slice(0, i + 1)), ((n, b), slice(i, None))):
+        g.add_edge(p, q, polyline=poly[sl].copy(), radii=radii[sl].copy(), start=p, length_px=_length(poly[sl]))
+    return n

@@ -25,10 +25,10 @@ def import_image(image_path: str | Path, out_dir: str | Path | None = None, entr
 
     image_path = Path(image_path)
     img = read_image(image_path)
-    warnings = []
+    warnings, notes = [], []
     if mm_per_px is None:
         mm_per_px = DEFAULT_MM_PER_PX
-        warnings.append(f"scale not given: assumed {DEFAULT_MM_PER_PX} mm/px (pass --scale)")
+        notes.append(f"scale not given: assumed {DEFAULT_MM_PER_PX} mm/px (pass --scale)")
     if not mm_per_px > 0:
         raise GwtoolError(f"scale must be positive, not {mm_per_px}", image_path)
     seg = segment_lumen(img, entry_px=entry_px, params=SegmentParams(polarity=polarity), path=image_path)
@@ -41,6 +41,7 @@ def import_image(image_path: str | Path, out_dir: str | Path | None = None, entr
                        zones=zones, three_d=three_d)
     ph = Phantom.from_mask(seg.mask, doc, image=img, path=image_path)
     ph.warnings = warnings + ph.warnings
+    ph.notes = notes + ph.notes
     ph.doc.description = description or f"imported from {image_path.name} ({seg.channel} channel, {seg.polarity} vessels)"
     if write:
         out = Path(out_dir) if out_dir is not None else Path.cwd() / name

@@ -40,7 +40,8 @@ class Phantom:
     folder: Path | None = None
     image: np.ndarray | None = None
     hash: str = ""
-    warnings: list[str] = field(default_factory=list)
+    warnings: list[str] = field(default_factory=list)  # what the user should check (ignored structures, loops)
+    notes: list[str] = field(default_factory=list)  # what was decided for them (entry found, scale assumed)
     _distance: object = None
 
     # ----- 3D -----------------------------------------------------------------------------

@@ -119,6 +119,8 @@ def orient_tree(g: nx.Graph, entry: int) -> tuple[nx.DiGraph, list[Vessel], list
         vid = len(vessels)
         n, edges = origin, []
         nxt = first_child if first_child is not None else main_child.get(origin)
+        if first_child is None:  # the entry itself may branch (an ostium in mid-vessel)
+            pending += [(0.0, origin, vid, k) for k in t.successors(origin) if k != nxt]
         while nxt is not None:
             edges.append((n, nxt))
             n = nxt
