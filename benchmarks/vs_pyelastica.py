@@ -29,12 +29,14 @@ DELTA_EB = Q * L**4 / (8.0 * EI)  # 4.9995 mm
 
 
 def run_rodsim(t_end: float, dt: float) -> tuple[float, float]:
-    """(wall seconds, tip deflection m): clamped with a ghost edge so the clamp keeps its turning vertex."""
+    """(wall seconds, tip deflection m): clamped with a short ghost edge (h/100) behind the wall, so the
+    clamp keeps its turning vertex without moving the effective clamp (as in tests/test_rodsim_validation.py)."""
     from gwtool.rodsim import RodDescription, SimParams, Simulator
 
     h = L / N_ELEMENTS * 1e3
     x = np.zeros((N_ELEMENTS + 2, 3))
-    x[:, 0] = np.arange(-1, N_ELEMENTS + 1) * h
+    x[1:, 0] = np.arange(0, N_ELEMENTS + 1) * h
+    x[0, 0] = -0.01 * h
     m = N_ELEMENTS + 1
     i = math.pi * R**4 / 4.0
     full = lambda v: np.full(m, float(v))  # noqa: E731
