@@ -311,23 +311,25 @@ def test_case6_capstan_sliding(mu, expected):
     assert ratio == pytest.approx(expected, rel=0.02)
 
 
-@pytest.mark.parametrize("factor, holds", [(0.9, True), (1.1, False)])
-def test_case6_capstan_holding(factor, holds):
-    """Both ends under dead loads: still while load ratio is inside exp(+-mu_s theta), slides beyond."""
+@pytest.mark.parametrize("side, factor, holds", [(1, 0.9, True), (1, 1.1, False), (-1, 1.1, True), (-1, 0.9, False)])
+def test_case6_capstan_holding(side, factor, holds):
+    """Both ends under dead loads W and W * factor * exp(side mu_s theta): still while the ratio lies inside
+    exp(+-mu_s theta) (0.9 exp(mu_s pi) is above exp(mu_k pi): static friction, not kinetic, must hold),
+    slides beyond."""
     mu_s, mu_k = 0.3, 0.2
     sim, pts = capstan_rod(mu_s=mu_s, mu_k=mu_k)
     n = pts.shape[0]
     w = 0.1
     f = np.zeros((n, 3))
     f[0, 1] = -w
-    f[-1, 1] = -w * factor * math.exp(mu_s * math.pi)
+    f[-1, 1] = -w * factor * math.exp(side * mu_s * math.pi)
     sim.set_node_forces(f)
     assert sim.step(50).ok  # settle onto the cylinder
     y0 = sim.positions[-1, 1]
     res = sim.step(200)
     assert res.ok, f"capstan step failed and rolled back: {res}"
     moved = abs(sim.positions[-1, 1] - y0)
-    print(f"case 6 holding at {factor} exp(mu_s pi): right end moved {moved:.5f} mm in 0.2 s")
+    print(f"case 6 holding at {factor} exp({side} mu_s pi): right end moved {moved:.5f} mm in 0.2 s")
     if holds:  # stick branch of the regularised friction: slip per step below the tolerance eps
         assert moved < 200 * FRICTION_EPS_MM
     else:
