@@ -219,3 +219,33 @@ def test_cli_record_end_to_end(tmp_path):
     ep = load_episode(out / "episode_00002.npz")
     assert ep.operator == "cli-op" and ep.seed == 5 and ep.actions.tolist() == [2, 2, 2]
     assert ep.truncated and ep.terminal_reason == "max_steps"
+
+
+def test_cli_remote_bind_needs_the_flag_and_warns(tmp_path):
+    cmd = [sys.executable, "-m", "gwtool", "demo", "record", "--targets", "prox-main", "--episodes", "1",
+           "-o", str(tmp_path / "d"), "--port", "0", "--host", "0.0.0.0", "--allow-remote"]
+    env = {**os.environ, "PYTHONPATH": str(ROOT / "python"), "COLUMNS": "200"}
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env, cwd=tmp_path)
+    try:
+        lines = []
+        port = None
+        deadline = time.time() + 60
+        while port is None and time.time() < deadline:
+            line = proc.stdout.readline()
+            if not line:
+                break
+            lines.append(line)
+            m = re.search(r"recorder page: http://[^:/]+:(\d+)/", line)
+            port = int(m.group(1)) if m else None
+        assert port, "".join(lines)
+        assert any("warning:" in ln and "reachable from other machines" in ln for ln in lines), "".join(lines)
+        req = urllib.request.Request(f"http://127.0.0.1:{port}/api/finish", data=b"{}", method="POST")
+        with urllib.request.urlopen(req, timeout=30) as res:
+            assert json.loads(res.read())["status"] == "finished"
+        rest, _ = proc.communicate(timeout=30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    assert proc.returncode == 0, "".join(lines) + rest
+    assert "recorded 0 episodes (0 aborted)" in rest

@@ -180,7 +180,10 @@ class RecorderServer(ThreadingHTTPServer):
 
     @property
     def url(self) -> str:
+        """The page's address; for a wildcard bind (0.0.0.0, ::) the machine's host name."""
         host, port = self.server_address[:2]
+        if host in ("0.0.0.0", "::"):
+            host = socket.gethostname()
         host = f"[{host}]" if ":" in str(host) else host
         return f"http://{host}:{port}/"
 
