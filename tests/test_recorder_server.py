@@ -168,6 +168,8 @@ def test_cli_port_in_use_and_unknown_target(tmp_path):
     res = CliRunner().invoke(app, ["demo", "record", "--port", "0", "--targets", "prox-main,nowhere",
                                    "-o", str(tmp_path / "d")])
     assert res.exit_code == 2 and "unknown target" in res.output and "prox-side" in res.output
+    res = CliRunner().invoke(app, ["demo", "record", "--port", "0", "--episodes", "0", "-o", str(tmp_path / "d")])
+    assert res.exit_code == 2 and "--episodes must be at least 1" in res.output
     assert not (tmp_path / "d").exists()
 
 

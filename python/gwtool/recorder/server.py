@@ -162,6 +162,8 @@ class _Handler(BaseHTTPRequestHandler):
             self._error(HTTPStatus.CONFLICT, str(exc))
         except GwtoolError as exc:
             self._error(HTTPStatus.BAD_REQUEST, str(exc))
+        except Exception as exc:  # a simulator failure must reach the page, not kill the connection
+            self._error(HTTPStatus.INTERNAL_SERVER_ERROR, f"{exc.__class__.__name__}: {exc}")
 
 
 class RecorderServer(ThreadingHTTPServer):

@@ -122,6 +122,9 @@ class RecordingSession:
         """A session on a fresh GuidewireEnv of `phantom` (bundled name or folder) rendering rgb arrays."""
         from gwtool.env import GuidewireEnv
 
+        if episodes_per_target < 1:  # checked before the simulator is built
+            raise GwtoolError(f"--episodes must be at least 1 (got {episodes_per_target})")
+
         env = GuidewireEnv(phantom=phantom, targets=list(targets) or None, seed=seed, render_mode="rgb_array",
                            **env_kwargs)
         return cls(env, out_dir, targets, episodes_per_target, operator=operator, seed=seed)
@@ -190,8 +193,9 @@ class RecordingSession:
             ep = self._episode
             if ep is None:
                 raise SessionStateError("no episode is running (start one first)")
-            ep.key_times.append(self._clock() - ep.started)
+            pressed = self._clock() - ep.started
             _, reward, terminated, truncated, info = self.env.step(a)
+            ep.key_times.append(pressed)
             ep.actions.append(a)
             ep.rewards.append(float(reward))
             ep.frames.append(np.array(self.env.unwrapped.last_frame, dtype=np.uint8))
