@@ -345,3 +345,34 @@ def test_resumed_run_reproduces_the_uninterrupted_one(tmp_path):
     assert whole["updates"] == parts["updates"] > 0
     for name, tensor in whole["online"].items():  # bit-identical networks after the same updates
         assert torch.equal(tensor, parts["online"][name]), name
+
+
+@pytest.mark.slow
+def test_cli_ctrl_c_saves_exits_130_and_resumes(tmp_path):
+    """A real SIGINT to `gwtool train` in a subprocess: checkpoint + model.pt, exit 130; --resume finishes."""
+    import subprocess
+    import sys
+    import time
+    from pathlib import Path
+
+    yaml_path = tmp_path / "c.yaml"
+    yaml_path.write_text(f"env_id: '{TOY}'\nepisodes: 100000\nmax_steps: 20\nfill: {{steps: 40}}\n"
+                         "agent: {hidden: 32, buffer_size: 2000, precision: fp32, batch_size: 8}\n")
+    out = tmp_path / "run"
+    env = {**os.environ, "PYTHONPATH": str(Path(__file__).resolve().parents[1] / "python")}
+    cmd = [sys.executable, "-m", "gwtool", "train", "--config", str(yaml_path), "--out", str(out), "--no-progress"]
+    proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    deadline = time.time() + 60
+    while time.time() < deadline and not (out / "checkpoints" / "last.pt").exists():  # written after the fill
+        time.sleep(0.2)
+    time.sleep(0.3)
+    proc.send_signal(signal.SIGINT)
+    output, _ = proc.communicate(timeout=60)
+    assert proc.returncode == 130, output
+    assert "interrupted" in output
+    done = len(rows(out / "episodes.csv"))
+    assert (out / "model.pt").is_file() and done >= 1
+    res = subprocess.run(cmd[:4] + ["--out", str(out), "--resume", "--episodes", str(done + 2), "--no-progress"],
+                         env=env, capture_output=True, text=True, timeout=120)
+    assert res.returncode == 0, res.stdout + res.stderr
+    assert [int(r["episode"]) for r in rows(out / "episodes.csv")] == list(range(1, done + 3))

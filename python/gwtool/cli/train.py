@@ -88,6 +88,8 @@ def register(app: typer.Typer, phantom_app: typer.Typer | None = None, demo_app:
             out = out or Path("runs") / f"{cfg.model}-seed{cfg.seed}"
             result = train(cfg, out, progress=progress)
         typer.echo(result.summary())
+        if result.interrupted:
+            raise typer.Exit(130)  # saved; a chained script (P2 then M3) should not go on
 
     @app.command("eval")
     def eval_cmd(
