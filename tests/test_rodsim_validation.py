@@ -290,25 +290,28 @@ def capstan_rod(mu_s: float, mu_k: float, cyl_r_mm: float = 10.0, leg_mm: float 
     return sim, pts
 
 
-@pytest.mark.parametrize("mu, expected", [(0.1, 1.3691), (0.3, 2.5663)])
-def test_case6_capstan_sliding(mu, expected):
+@pytest.mark.parametrize("mu, mu_s, expected", [(0.1, 0.1, 1.3691), (0.3, 0.3, 2.5663), (0.1, 0.2, 1.3691)])
+def test_case6_capstan_sliding(mu, mu_s, expected):
+    """Pulled end at constant speed: pull / load = exp(mu_k theta) while sliding, whatever mu_s."""
     assert math.exp(mu * math.pi) == pytest.approx(expected, abs=1e-4)
     load = 0.1
-    sim, pts = capstan_rod(mu_s=mu, mu_k=mu)
+    sim, pts = capstan_rod(mu_s=mu_s, mu_k=mu)
     n = pts.shape[0]
     f = np.zeros((n, 3))
     f[0, 1] = -load  # hanging load on the left end
     sim.set_node_forces(f)
     sim.clamp(nodes=[n - 1])
-    speed_mm_s, ratios = 20.0, []
-    for k in range(1, 401):  # pull the right end down at constant speed for 0.4 s
+    # Slip per step (0.1 mm) far above the static-to-kinetic transition slip friction_ys (0.01 mm):
+    # at 20 mm/s (0.02 mm per step) mu_s would still bleed in (1.4378 instead of 1.3691 for mu_s = 0.2).
+    speed_mm_s, ratios = 100.0, []
+    for k in range(1, 201):  # pull the right end down at constant speed for 0.2 s
         sim.set_prescribed_positions([n - 1], pts[[n - 1]] + np.array([0.0, -speed_mm_s * 1e-3 * k, 0.0]))
-        sim.step(1)
-        if k > 200:
+        assert sim.step(1).ok
+        if k > 100:
             ratios.append(abs(np.asarray(sim.reaction_forces())[n - 1, 1]) / load)
     ratio = float(np.mean(ratios))
-    print(f"case 6 capstan mu={mu}: pull/load = {ratio:.4f} (exp(mu pi) = {expected})")
-    assert ratio == pytest.approx(expected, rel=0.02)
+    print(f"case 6 capstan mu_k={mu} mu_s={mu_s}: pull/load = {ratio:.4f} (exp(mu_k pi) = {expected})")
+    assert ratio == pytest.approx(expected, rel=0.01)
 
 
 @pytest.mark.parametrize("side, factor, holds", [(1, 0.9, True), (1, 1.1, False), (-1, 1.1, True), (-1, 0.9, False)])
