@@ -6,14 +6,15 @@ policy with no updates; then each episode acts with the noisy network and update
 
 Ctrl-C (SIGINT) finishes the environment step in progress, stores it as truncated, saves a
 checkpoint and model.pt and returns; a second Ctrl-C aborts at once (the last checkpoint stays
-intact: every file is written atomically). An interrupted episode is not logged; `--resume` starts
-that episode number afresh. What a resume restores exactly (checkpoints/last.pt):
+intact: every file is written atomically). An interrupted episode is not logged (its transitions stay
+in the replay, the last one marked truncated); `--resume` starts that episode number afresh, and an
+interrupted fill continues to its budget. What a resume restores exactly (checkpoints/last.pt):
   network, target network, optimiser state, noise buffers and the agent's noise generator;
   the whole replay incl. demonstrations, priorities, sum trees, n-step queue and sampling RNG
   (beta anneals with the replay's count of agent transitions, so the beta schedule continues);
   the counters (phase, demo transitions, pre-training updates, fill steps/episodes, episode,
-  training steps, updates); the WRA generator, torch's global RNG, the logging step; episodes.csv
-  is cut back to the checkpoint's episode count. The environment needs no stored RNG: each episode
+  training steps, updates); the WRA generator, torch's global RNG and the loss statistics not yet
+  written to TensorBoard; episodes.csv is cut back to the checkpoint's episode count. The environment needs no stored RNG: each episode
   resets it with a seed derived from (seed, phase, episode index) (gwtool.train.envs.episode_seed).
 """
 
