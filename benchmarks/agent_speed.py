@@ -107,6 +107,9 @@ class PlainLearner:
         self.replay.update_priorities(batch.indices, terms.priorities.numpy())
 
 
+OURS = "ours (bf16 + channels_last + compiled fused step)"
+
+
 def cpu_model() -> str:
     try:
         out = subprocess.run(["lscpu"], capture_output=True, text=True, check=True).stdout
@@ -153,8 +156,9 @@ def main() -> None:
           f"OMP_NUM_THREADS={os.environ.get('OMP_NUM_THREADS', 'unset')}, mkldnn bf16 {bf16_supported()}, "
           f"load average {os.getloadavg()[0]:.2f}")
     variants = {
-        "ours (bf16 autocast, channels_last)": AgentConfig(buffer_size=4000),
-        "ours fp32 (factored noise, fused Adam, shared passes)": AgentConfig(buffer_size=4000, precision="fp32", channels_last=False),
+        OURS: AgentConfig(buffer_size=4000),
+        "ours, bf16 autocast without the compiled step": AgentConfig(buffer_size=4000, fused_step=False),
+        "ours, float32 (factored noise, fused Adam, shared passes)": AgentConfig(buffer_size=4000, precision="fp32", channels_last=False),
     }
     agents = {name: filled_agent(cfg) for name, cfg in variants.items()}
     plain = PlainLearner(filled_agent(AgentConfig(buffer_size=4000, precision="fp32", channels_last=False)))
@@ -167,8 +171,8 @@ def main() -> None:
             rates[name].append(rate(fn, args.updates))
     for name, rs in rates.items():
         med = statistics.median(rs)
-        print(f"{name:55s} {med:7.2f} updates/s  {1000 / med:7.1f} ms/update  (rounds: {', '.join(f'{r:.1f}' for r in rs)})")
-    ours = statistics.median(rates["ours (bf16 autocast, channels_last)"])
+        print(f"{name:58s} {med:7.2f} updates/s  {1000 / med:7.1f} ms/update  (rounds: {', '.join(f'{r:.1f}' for r in rs)})")
+    ours = statistics.median(rates[OURS])
     ref = statistics.median(rates["plain reference"])
     print(f"speedup={ours / ref:.2f} updates_per_s={ours:.2f} reference_updates_per_s={ref:.2f}")
 

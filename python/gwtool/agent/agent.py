@@ -12,6 +12,7 @@ import torch
 
 from gwtool import __version__
 from gwtool.agent.config import AgentConfig
+from gwtool.agent.fused import FusedStep
 from gwtool.agent.loss import dqfd_loss, expected_q, project_hat, support
 from gwtool.agent.network import ARCHITECTURE, RainbowNetwork
 from gwtool.agent.replay import PrioritizedReplay, ReplayBatch
@@ -66,11 +67,33 @@ class RainbowAgent:
         self.online.reset_noise(self.generator)
         self.target.reset_noise(self.generator)
         self.optimizer = self._make_optimizer()
+        # bf16 fast path: the four wide matrices are read through bf16 copies and stepped by one fused pass
+        self.fused = FusedStep(compile=True) if (self.bf16 and config.fused_step) else None
+        self._wide = [(o, t) for o, t in zip(self._wide_layers(self.online), self._wide_layers(self.target))]
+        wide_ids = {id(w) for layer in self._wide_layers(self.online) for w in (layer.weight_mu, layer.weight_sigma)}
+        pairs = list(zip(self.online.parameters(), self.target.parameters()))
+        self._small_pairs = [(o, t) for o, t in pairs if id(o) not in wide_ids]
+        self.refresh_shadows()
         self.z = support(config.atoms, config.v_min, config.v_max)
         self.updates = 0
         self.replay = (
             PrioritizedReplay.from_config(config, self.obs_shape[1:], self.obs_shape[0]) if with_replay else None
         )
+
+    @staticmethod
+    def _wide_layers(net: RainbowNetwork) -> list:
+        return [net.value_hidden, net.adv_hidden]
+
+    @torch.no_grad()
+    def refresh_shadows(self) -> None:
+        """(Re)build the bf16 copies of the wide layers from the float32 masters (after init, load, edits)."""
+        for online, target in self._wide:
+            for layer, grad in ((online, True), (target, False)):
+                layer.shadow = None
+                if self.fused is not None:
+                    layer.shadow = tuple(
+                        w.detach().to(torch.bfloat16).requires_grad_(grad) for w in (layer.weight_mu, layer.weight_sigma)
+                    )
 
     def _make_optimizer(self) -> torch.optim.Optimizer:
         c = self.config
@@ -157,9 +180,12 @@ class RainbowAgent:
         )
         self.optimizer.zero_grad(set_to_none=True)
         terms.total.backward()
-        grad_norm = self._clip_gradients()
-        self.optimizer.step()
-        self.soft_update()
+        if self.fused is None:
+            grad_norm = self._clip_gradients()
+            self.optimizer.step()
+            self.soft_update()
+        else:
+            grad_norm = self._fused_step()
         self.updates += 1
         priorities = terms.priorities.numpy()
         if self.replay is not None and batch.indices is not None:
@@ -190,6 +216,46 @@ class RainbowAgent:
     def soft_update(self) -> None:
         """theta_target <- (1 - tau) theta_target + tau theta_online, over parameters only (noise buffers untouched)."""
         torch._foreach_lerp_(list(self.target.parameters()), list(self.online.parameters()), self.config.tau)
+        self.refresh_shadows()
+
+    @torch.no_grad()
+    def _fused_step(self) -> float:
+        """Clip, Adam and soft update with the wide matrices' gradients taken from their bf16 copies.
+
+        Small parameters go through torch's fused Adam and a foreach lerp; the wide ones through one compiled
+        pass with the same arithmetic, keeping their moments in the torch optimiser's state.
+        """
+        c = self.config
+        shadows = [s for online, _ in self._wide for s in online.shadow]
+        small = [p.grad for p in self.online.parameters() if p.grad is not None]
+        squares = [self.fused.squared_norm(s.grad) for s in shadows] + [n.square() for n in torch._foreach_norm(small)]
+        total = float(torch.stack(squares).sum().sqrt())
+        scale = c.grad_clip / (total + 1e-6) if total > c.grad_clip else 1.0
+        if scale < 1.0:
+            torch._foreach_mul_(small, scale)
+        self.optimizer.step()  # the wide masters have no .grad, so torch's Adam skips them
+        torch._foreach_lerp_([t for _, t in self._small_pairs], [o for o, _ in self._small_pairs], c.tau)
+        group = self.optimizer.param_groups[0]
+        beta1, beta2 = group["betas"]
+        scale_t = torch.tensor(scale)
+        for online, target in self._wide:
+            for name, shadow, t_shadow in zip(("weight_mu", "weight_sigma"), online.shadow, target.shadow):
+                p, t = getattr(online, name), getattr(target, name)
+                state = self.optimizer.state[p]
+                if not state:  # torch.optim.Adam's lazy state layout (fused: float32 step tensor)
+                    state["step"] = torch.tensor(0.0, dtype=torch.float32)
+                    state["exp_avg"] = torch.zeros_like(p, memory_format=torch.preserve_format)
+                    state["exp_avg_sq"] = torch.zeros_like(p, memory_format=torch.preserve_format)
+                state["step"] += 1
+                step = float(state["step"])
+                step_size = torch.tensor(group["lr"] / (1.0 - beta1**step))
+                bc2_sqrt = torch.tensor((1.0 - beta2**step) ** 0.5)
+                self.fused(
+                    p.data, shadow.grad, state["exp_avg"], state["exp_avg_sq"], t.data, shadow.data, t_shadow.data,
+                    scale_t, step_size, bc2_sqrt, c.tau, group["weight_decay"], beta1, beta2, group["eps"],
+                )
+                shadow.grad = None
+        return total
 
     def noise_scales(self) -> dict[str, float]:
         """Mean |sigma_w| of each noisy layer of the online network."""
@@ -219,6 +285,7 @@ class RainbowAgent:
             for p in layer.parameters():
                 self.optimizer.state.pop(p, None)
         self.online.reset_noise(self.generator)
+        self.refresh_shadows()
 
     # ------------------------------------------------------------- checkpoints
     def metadata(self) -> dict[str, Any]:
@@ -276,6 +343,7 @@ class RainbowAgent:
         self.check_compatible(state["meta"], path)
         self.online.load_state_dict(state["online"])
         self.target.load_state_dict(state["target"])
+        self.refresh_shadows()
         if weights_only:
             return
         self.optimizer.load_state_dict(state["optimizer"])

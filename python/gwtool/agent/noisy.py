@@ -37,6 +37,9 @@ class NoisyLinear(nn.Module):
         self.bias_sigma = nn.Parameter(torch.empty(out_features))
         self.register_buffer("eps_in", torch.zeros(in_features))
         self.register_buffer("eps_out", torch.zeros(out_features))
+        # optional bf16 copies (mu, sigma) of the weights that forward uses instead of the float32 masters;
+        # kept in step with the masters by the agent's fused optimiser step
+        self.shadow: tuple[torch.Tensor, torch.Tensor] | None = None
         self.reset_parameters()
 
     def reset_parameters(self) -> None:
@@ -55,10 +58,11 @@ class NoisyLinear(nn.Module):
         self.eps_out.copy_(_scaled_noise(self.out_features, generator, self.eps_out.device))
 
     def forward(self, x: torch.Tensor, noisy: bool = True) -> torch.Tensor:
-        y = nn.functional.linear(x, self.weight_mu, self.bias_mu)
+        w_mu, w_sigma = (self.weight_mu, self.weight_sigma) if self.shadow is None else self.shadow
+        y = nn.functional.linear(x, w_mu, self.bias_mu)
         if not noisy:
             return y
-        noise = nn.functional.linear(x * self.eps_in.to(x.dtype), self.weight_sigma)
+        noise = nn.functional.linear(x * self.eps_in.to(x.dtype), w_sigma)
         return y + noise * self.eps_out.to(noise.dtype) + self.bias_sigma * self.eps_out
 
     def materialised_weight(self) -> torch.Tensor:
