@@ -24,8 +24,8 @@ def _pin_one_core() -> None:
         os.sched_setaffinity(0, {sorted(os.sched_getaffinity(0))[0]})
 
 
-def one_env(steps: int, seed: int) -> tuple[float, float, int]:
-    """(env steps/s, bare wire commands/s, episodes) on one core."""
+def one_env(steps: int, seed: int) -> tuple[float, float, dict[str, int], float]:
+    """(env steps/s, bare wire commands/s, episode endings by reason, env overhead us/step) on one core."""
     from gwtool.env import GuidewireEnv
     from gwtool.rodsim import Command
 
@@ -33,14 +33,25 @@ def one_env(steps: int, seed: int) -> tuple[float, float, int]:
     rng = np.random.default_rng(seed)
     actions = rng.choice(3, size=steps, p=WRA)
     env.reset(seed=seed)
-    episodes = 1
+    endings: dict[str, int] = {}
+    physics_s = 0.0
+    step = env.wire.step
+    def timed(command):
+        nonlocal physics_s
+        t = time.perf_counter()
+        step(command)
+        physics_s += time.perf_counter() - t
+    env.wire.step = timed  # measure the physics share inside env.step
     t0 = time.perf_counter()
     for a in actions:
-        _, _, term, trunc, _ = env.step(int(a))
+        _, _, term, trunc, info = env.step(int(a))
         if term or trunc:
+            endings[info["terminal_reason"]] = endings.get(info["terminal_reason"], 0) + 1
             env.reset()
-            episodes += 1
-    env_rate = steps / (time.perf_counter() - t0)
+    total = time.perf_counter() - t0
+    del env.wire.step
+    env_rate = steps / total
+    overhead_us = (total - physics_s) / steps * 1e6
     # The same kind of command stream on the bare wire (no rendering, no task), from the start state.
     env.reset(seed=seed)
     wire = env.wire
@@ -52,7 +63,7 @@ def one_env(steps: int, seed: int) -> tuple[float, float, int]:
         if k % 200 == 199:
             wire.restore(start)
     wire_rate = steps / (time.perf_counter() - t0)
-    return env_rate, wire_rate, episodes
+    return env_rate, wire_rate, endings, overhead_us
 
 
 def _make():
@@ -86,8 +97,10 @@ def main() -> None:
     args = parser.parse_args()
     rate2 = two_async(args.steps, args.seed)
     _pin_one_core()
-    rate1, wire_rate, episodes = one_env(args.steps, args.seed)
-    print(f"one env, one core: {rate1:,.0f} steps/s over {args.steps} steps ({episodes} episodes), rendering on")
+    rate1, wire_rate, endings, overhead_us = one_env(args.steps, args.seed)
+    ends = ", ".join(f"{k} {v}" for k, v in sorted(endings.items())) or "none"
+    print(f"one env, one core: {rate1:,.0f} steps/s over {args.steps} steps, rendering on (episode endings: {ends})")
+    print(f"env's own work (rendering, task, info, reset): {overhead_us:.0f} us/step -> at most {1e6 / overhead_us:,.0f} steps/s")
     print(f"bare rodsim wire, same command mix: {wire_rate:,.0f} commands/s; env/wire ratio {rate1 / wire_rate:.2f}")
     print(f"2 AsyncVectorEnv envs: {rate2:,.0f} steps/s total ({rate2 / rate1:.2f}x one env; {os.cpu_count()} cores)")
     print(f"target >= 2000 steps/s on one env: {'met' if rate1 >= 2000 else 'NOT met'}")

@@ -7,6 +7,7 @@ real rodsim Wire inside the phantom's lumen, reset from a snapshot plus a short 
 
 from __future__ import annotations
 
+import math
 import time
 from collections import deque
 from pathlib import Path
@@ -137,6 +138,7 @@ class GuidewireEnv(gym.Env):
         self._seed = seed
         self._seeded = False
         self.sim_errors = 0
+        self._discs_key: tuple | None = None
         self.task = TaskTracker(self.specs[self.target_names[0]], cfg)
         self._frames: deque[np.ndarray] = deque(maxlen=cfg.frame_stack)
         self._steps = 0
@@ -170,6 +172,12 @@ class GuidewireEnv(gym.Env):
         """Wire node positions (n, 2) in phantom pixels (x, y), node 0 proximal."""
         return np.asarray(self.wire.positions)[:, :2] / self.mm_per_px
 
+    def _read_wire(self) -> None:
+        pos = np.asarray(self.wire.positions)
+        self._tip_mm = pos[-1].copy()
+        self._wire_px = pos[:, :2] / self.mm_per_px
+        self._tip_px = self._wire_px[-1].copy()
+
     @property
     def task_spec(self) -> TaskSpec:
         """The current episode's target geometry."""
@@ -186,10 +194,13 @@ class GuidewireEnv(gym.Env):
 
     def _refresh(self) -> np.ndarray:
         """Read the wire once and draw the newest frame."""
-        self._wire_px = self.wire_px()
-        self._tip_px = self._wire_px[-1].copy()
-        discs = np.vstack([self.task.remaining_subgoals_px, self.task_spec.goal_px[None, :]])
-        frame = self.focus.frame(self._wire_px, self._tip_px, discs)
+        self._read_wire()
+        n = self.task.subgoals_reached
+        if self._discs_key != (self.task_spec.name, n):
+            # Reached subgoals disappear from the state; the goal is always drawn.
+            self._discs = np.vstack([self.task.remaining_subgoals_px, self.task_spec.goal_px[None, :]])
+            self._discs_key = (self.task_spec.name, n)
+        frame = self.focus.frame(self._wire_px, self._tip_px, self._discs)
         self._frames.append(frame)
         return frame
 
@@ -198,12 +209,12 @@ class GuidewireEnv(gym.Env):
 
     def _info(self, wall_time_s: float = 0.0, step_sim_s: float = 0.0) -> dict[str, Any]:
         w = self.wire
-        d = np.asarray(w.tip_direction, dtype=np.float64)
+        d = self._wire_px[-1] - self._wire_px[-2]
         flags = w.flags
         return {
             "tip_px": self._tip_px.copy(),
-            "tip_mm": np.asarray(w.tip_position, dtype=np.float64),
-            "tip_angle": float(np.degrees(np.arctan2(d[1], d[0]))),
+            "tip_mm": self._tip_mm.copy(),
+            "tip_angle": math.degrees(math.atan2(d[1], d[0])),
             "goal": self.task_spec.name,
             "subgoals_reached": self.task.subgoals_reached,
             "path_distance_px": self.path_distance_px(),

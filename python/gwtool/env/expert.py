@@ -32,6 +32,7 @@ class ExpertConfig:
     danger_px: float = 20.0  # plan by trial when a terminal signal is this close
     trial_forwards: int = 4  # advances after each candidate rotation count
     max_trial_rotations: int = 10  # candidates 0..10 rotation steps (about a full turn of 33 degrees)
+    accept_fraction: float = 0.5  # of the trial advance gained along the path: good enough, stop trying
     stuck_window: int = 8  # forward commands over which progress is measured
     stuck_progress_px: float = 1.0
     back_steps: int = 3
@@ -126,6 +127,10 @@ class ScriptedExpert:
         fwd = Command(advance_mm=env.config.advance_mm, rotate_deg=0.0)
         best_k, best = 0, np.inf
         self.trials += 1
+        here = np.asarray(wire.tip_position, dtype=np.float64)[:2] / env.mm_per_px
+        base = self._score(g, here)
+        # A candidate that makes this much progress toward the goal is taken without trying more.
+        good = cfg.accept_fraction * cfg.trial_forwards * env.config.advance_mm / env.mm_per_px
         try:
             for k in range(cfg.max_trial_rotations + 1):
                 if k:
@@ -144,6 +149,9 @@ class ScriptedExpert:
                     score = self._score(g, tip)
                     if score >= 1e5 or score <= -1e6:
                         break
+                if base < 1e5 and score < 1e5 and base - score >= good:
+                    best_k = k
+                    break
                 score += 0.5 * k  # prefer fewer rotations when they are as good
                 if score < best:
                     best_k, best = k, score

@@ -94,7 +94,7 @@ class TaskTracker:
         """Subgoals not yet reached (the ones drawn in the state)."""
         return self.spec.subgoals_px[~self.reached]
 
-    def mark(self, tip_px: np.ndarray) -> int:
+    def mark(self, tip_px) -> int:
         """Mark subgoals within reach of the tip; returns how many were newly reached.
 
         Subgoals are ordered along the path, so reaching subgoal k also retires every earlier one
@@ -116,11 +116,12 @@ class TaskTracker:
         tip = np.asarray(tip_px, dtype=np.float64).reshape(2)
         cfg, spec = self.config, self.spec
         new = self.mark(tip)
-        goal = bool(np.sum((spec.goal_px - tip) ** 2) <= spec.goal_radius_px**2)
+        gx, gy = spec.goal_px
+        goal = (tip[0] - gx) ** 2 + (tip[1] - gy) ** 2 <= spec.goal_radius_px**2
         terminal = False
         if not goal and len(spec.terminals_px):
             d2 = np.sum((spec.terminals_px - tip) ** 2, axis=1)
-            terminal = bool(np.any(d2 <= spec.terminal_radius_px**2))
+            terminal = bool(d2.min() <= spec.terminal_radius_px**2)
         if goal:
             reward = cfg.goal_reward
         elif terminal:
@@ -129,4 +130,4 @@ class TaskTracker:
             reward = cfg.subgoal_reward
         else:
             reward = cfg.step_reward
-        return StepOutcome(reward=float(reward), new_subgoals=new, goal=goal, terminal=terminal)
+        return StepOutcome(reward=float(reward), new_subgoals=new, goal=bool(goal), terminal=terminal)

@@ -1,0 +1,72 @@
+"""The scripted expert reaches every lad2d target; demo script and navigate commands write their files.
+
+Paper-level check: success >= 90 % over 20 episodes per target with GWTOOL_FULL=1; CI runs 3 per target.
+"""
+
+import json
+import math
+import os
+
+import numpy as np
+import pytest
+
+from gwtool.env import GuidewireEnv
+from gwtool.env.rollout import run_expert_episode
+
+FULL = os.environ.get("GWTOOL_FULL") == "1"
+EPISODES = 20 if FULL else 3
+
+
+@pytest.fixture(scope="module")
+def env():
+    return GuidewireEnv(phantom="lad2d", stage=None, targets="all", seed=0)
+
+
+@pytest.mark.slow
+def test_expert_reaches_every_lad2d_target(env):
+    results = {}
+    for k, name in enumerate(env.target_names):
+        eps = [run_expert_episode(env, name, 1000 * k + i) for i in range(EPISODES)]
+        results[name] = [ep.success for ep in eps]
+        for ep in eps:
+            if ep.success:
+                assert ep.info["terminal_reason"] == "goal" and ep.terminated and ep.steps <= 500
+                np.testing.assert_allclose(np.sum(ep.rewards), ep.total_reward)
+    rates = {n: sum(v) / len(v) for n, v in results.items()}
+    print("expert success per target:", rates)
+    need = math.ceil(0.9 * EPISODES) / EPISODES
+    assert all(r >= need for r in rates.values()), rates
+
+
+def test_expert_does_not_change_the_state(env):
+    env.reset(seed=3, options={"target": "prox-side"})
+    for _ in range(20):
+        before = np.asarray(env.wire.positions).copy()
+        a = env.expert_action()
+        assert a in (0, 1, 2)
+        assert (np.asarray(env.wire.positions) == before).all()
+        env.step(a)
+
+
+def test_demo_script_and_navigate_commands(tmp_path):
+    from typer.testing import CliRunner
+
+    from gwtool.cli.main import app
+    from gwtool.demo.format import load_folder
+
+    runner = CliRunner()
+    res = runner.invoke(app, ["demo", "script", "--phantom", "lad2d", "--targets", "prox-main", "--episodes", "1",
+                              "-o", str(tmp_path / "demos"), "--seed", "5"])
+    assert res.exit_code == 0, res.output
+    eps = load_folder(tmp_path / "demos")
+    assert len(eps) == 1 and eps[0].target == "prox-main" and eps[0].success and eps[0].source == "script"
+    assert eps[0].frames.shape == (eps[0].steps + 1, 84, 84)
+    assert np.all(np.diff(eps[0].key_times) > 0)
+    res = runner.invoke(app, ["navigate", "--phantom", "lad2d", "--target", "prox-main", "-o", str(tmp_path / "nav")])
+    assert res.exit_code == 0, res.output
+    summary = json.loads((tmp_path / "nav" / "summary.json").read_text())
+    assert summary["targets"][0]["target"] == "prox-main" and summary["targets"][0]["success"]
+    assert (tmp_path / "nav" / "path.png").stat().st_size > 1000
+    res = runner.invoke(app, ["navigate", "--target", "nowhere", "-o", str(tmp_path / "bad")])
+    assert res.exit_code == 2 and "unknown target" in res.output
+    assert not (tmp_path / "bad").exists()
