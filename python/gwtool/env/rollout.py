@@ -95,13 +95,14 @@ _TRACE_COLOURS = [(31, 119, 180), (255, 127, 14), (44, 160, 44), (148, 103, 189)
                   (227, 119, 194), (23, 190, 207)]
 
 
-def path_picture(env: GuidewireEnv, episodes: list[ExpertEpisode]) -> np.ndarray:
-    """RGB picture of the phantom with every episode's tip path, its final wire and its goal, one colour each."""
+def path_picture(env: GuidewireEnv, episodes: list[ExpertEpisode], scale: int = 2) -> np.ndarray:
+    """RGB picture of the phantom with each episode's tip path and final wire in its own colour, goals
+    as rings, terminal signals in red, and a legend panel on the right."""
     import cv2
 
     from gwtool.env.render import OverviewRenderer
 
-    ov = OverviewRenderer(env.phantom.mask, env.phantom.catheter_path_px)
+    ov = OverviewRenderer(env.phantom.mask, env.phantom.catheter_path_px, scale=scale)
     img = ov.base.copy()
     for k, ep in enumerate(episodes):
         colour = _TRACE_COLOURS[k % len(_TRACE_COLOURS)]
@@ -110,14 +111,22 @@ def path_picture(env: GuidewireEnv, episodes: list[ExpertEpisode]) -> np.ndarray
             for c in spec.terminals_px:
                 ov._disc(img, c, spec.terminal_radius_px, (220, 0, 0))
             ov._disc(img, spec.goal_px, spec.goal_radius_px, colour, filled=False)
+        if ep.wire_px is not None:
+            cv2.polylines(img, [ov._pts(ep.wire_px)], False, tuple(int(0.55 * c) for c in colour), 2 * scale, cv2.LINE_AA, 4)
         trace = np.asarray(ep.tip_px, dtype=np.float64)
         if len(trace) >= 2:
-            cv2.polylines(img, [ov._pts(trace)], False, colour, max(1, ov.scale), cv2.LINE_AA, 4)
-        if ep.wire_px is not None:
-            cv2.polylines(img, [ov._pts(ep.wire_px)], False, (25, 25, 25), max(1, ov.scale), cv2.LINE_AA, 4)
-        ov._disc(img, trace[-1], 2.0, colour)
-        label = f"{ep.target}: {'reached' if ep.success else ep.info.get('terminal_reason', '')} in {ep.steps} steps"
-        y = 22 + 20 * k
-        cv2.putText(img, label, (9, y + 1), cv2.FONT_HERSHEY_SIMPLEX, 0.5, (255, 255, 255), 2, cv2.LINE_AA)
-        cv2.putText(img, label, (8, y), cv2.FONT_HERSHEY_SIMPLEX, 0.5, colour, 1, cv2.LINE_AA)
-    return img
+            cv2.polylines(img, [ov._pts(trace)], False, colour, max(1, scale), cv2.LINE_AA, 4)
+        ov._disc(img, trace[-1], 2.5, colour)
+    panel = np.full((img.shape[0], 300, 3), 255, np.uint8)
+    cv2.putText(panel, f"{env.phantom.id}: scripted expert", (12, 28), cv2.FONT_HERSHEY_SIMPLEX, 0.6, (0, 0, 0), 1, cv2.LINE_AA)
+    for k, ep in enumerate(episodes):
+        colour = _TRACE_COLOURS[k % len(_TRACE_COLOURS)]
+        result = "reached" if ep.success else ep.info.get("terminal_reason", "") or "not reached"
+        y = 62 + 26 * k
+        cv2.line(panel, (12, y - 5), (40, y - 5), colour, 3, cv2.LINE_AA)
+        cv2.putText(panel, f"{ep.target}: {result}, {ep.steps} steps", (48, y), cv2.FONT_HERSHEY_SIMPLEX, 0.5, (0, 0, 0), 1, cv2.LINE_AA)
+    y = 62 + 26 * len(episodes) + 10
+    for text, colour in (("tip path (thin), final wire (thick)", (90, 90, 90)), ("goal: ring", (90, 90, 90)), ("terminal signal", (220, 0, 0))):
+        cv2.putText(panel, text, (12, y), cv2.FONT_HERSHEY_SIMPLEX, 0.45, colour, 1, cv2.LINE_AA)
+        y += 22
+    return np.concatenate([img, panel], axis=1)
