@@ -136,14 +136,16 @@ class PrioritizedReplay:
 
     def _alloc(self) -> int:
         """Next writable slot from the cursor, skipping demonstration slots; clears what it overwrites."""
-        free = np.flatnonzero(~self.demo[self.cursor :])
-        if free.size:
-            slot = self.cursor + int(free[0])
-        else:
-            free = np.flatnonzero(~self.demo[: self.cursor])
-            if not free.size:
-                raise GwtoolError(f"replay buffer (capacity {self.capacity}) is full of demonstrations")
-            slot = int(free[0])
+        slot = self.cursor
+        if self.demo[slot]:  # only then search (the search is O(capacity))
+            free = np.flatnonzero(~self.demo[slot:])
+            if free.size:
+                slot += int(free[0])
+            else:
+                free = np.flatnonzero(~self.demo[:slot])
+                if not free.size:
+                    raise GwtoolError(f"replay buffer (capacity {self.capacity}) is full of demonstrations")
+                slot = int(free[0])
         self.cursor = (slot + 1) % self.capacity
         old = int(self.episode[slot])
         if old >= 0:

@@ -40,11 +40,20 @@ class SumTree:
             raise IndexError("sum-tree index out of range")
         if np.any(values < 0) or not np.all(np.isfinite(values)):
             raise ValueError("priorities must be finite and non-negative")
+        if indices.size == 1:  # one new transition per environment step: plain scalar walk up the tree
+            node = int(indices[0]) + self.leaf_base
+            tree = self.nodes
+            tree[node] = values[0]
+            while node > 1:
+                node >>= 1
+                tree[node] = tree[2 * node] + tree[2 * node + 1]
+            return
         rev_unique, rev_pos = np.unique(indices[::-1], return_index=True)
         nodes = rev_unique + self.leaf_base
         self.nodes[nodes] = values[::-1][rev_pos]
         for _ in range(self.depth):
-            nodes = np.unique(nodes >> 1)
+            # repeated parents just recompute the same sum from already-final children, so no unique here
+            nodes = nodes >> 1
             self.nodes[nodes] = self.nodes[2 * nodes] + self.nodes[2 * nodes + 1]
 
     def rebuild(self) -> None:
