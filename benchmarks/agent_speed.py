@@ -157,6 +157,7 @@ def main() -> None:
           f"load average {os.getloadavg()[0]:.2f}")
     variants = {
         OURS: AgentConfig(buffer_size=4000),
+        "ours + target forward on a second thread": AgentConfig(buffer_size=4000, parallel_target=True),
         "ours, bf16 autocast without the compiled step": AgentConfig(buffer_size=4000, fused_step=False),
         "ours, float32 (factored noise, fused Adam, shared passes)": AgentConfig(buffer_size=4000, precision="fp32", channels_last=False),
     }

@@ -64,3 +64,12 @@ def test_checkpoint_of_another_spec_is_a_clear_error(tmp_path):
     bad.write_bytes(b"not a checkpoint")
     with pytest.raises(GwtoolError, match="junk.pt"):
         RainbowAgent.load(bad)
+
+
+def test_target_forward_on_a_second_thread_gives_the_same_update():
+    logs = []
+    for parallel in (False, True):
+        agent = RainbowAgent(AgentConfig(buffer_size=2000, seed=7, parallel_target=parallel, fused_step=False))
+        _fill(agent, np.random.default_rng(4))
+        logs.append([agent.update() for _ in range(3)])
+    assert logs[0] == logs[1]

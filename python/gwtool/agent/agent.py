@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import copy
 import io
+from concurrent.futures import Future, ThreadPoolExecutor
 from pathlib import Path
 from typing import Any, Callable
 
@@ -74,6 +75,7 @@ class RainbowAgent:
         pairs = list(zip(self.online.parameters(), self.target.parameters()))
         self._small_pairs = [(o, t) for o, t in pairs if id(o) not in wide_ids]
         self.refresh_shadows()
+        self._helper = ThreadPoolExecutor(1, thread_name_prefix="gwtool-target") if config.parallel_target else None
         self.z = support(config.atoms, config.v_min, config.v_max)
         self.updates = 0
         self.replay = (
@@ -131,16 +133,24 @@ class RainbowAgent:
 
     # ---------------------------------------------------------------- learning
     @torch.no_grad()
-    def targets(self, batch: ReplayBatch, next_obs: torch.Tensor | None = None) -> tuple[torch.Tensor, torch.Tensor]:
+    def _target_probs(self, next_obs: torch.Tensor) -> torch.Tensor:
+        """Target-network atom probabilities (2B, A, Z) of the next states (runs on the helper thread too)."""
+        with torch.no_grad():
+            return torch.softmax(self.target(next_obs).float(), dim=-1)
+
+    def targets(
+        self, batch: ReplayBatch, next_obs: torch.Tensor | None = None, target_probs: Future | None = None
+    ) -> tuple[torch.Tensor, torch.Tensor]:
         """Projected double-Q target distributions for the one-step and n-step next states (B, Z) each.
 
         `next_obs` (2B, ...) may be given already preprocessed; it is shared by the online and target nets.
+        `target_probs` may be a future of `_target_probs(next_obs)` computed concurrently.
         """
         b = batch.actions.shape[0]
         if next_obs is None:
             next_obs = self.online.preprocess(batch.all_obs[b:])
         best = expected_q(self.online(next_obs), self.z).argmax(1)
-        probs = torch.softmax(self.target(next_obs).float(), dim=-1)
+        probs = self._target_probs(next_obs) if target_probs is None else target_probs.result()
         probs = probs[torch.arange(2 * b), best]
         returns = torch.cat([batch.rewards, batch.returns_n])
         discounts = torch.cat([torch.full((b,), self.config.gamma), batch.discount_n])
@@ -163,8 +173,10 @@ class RainbowAgent:
         with torch.autocast("cpu", dtype=torch.bfloat16, enabled=self.bf16):
             x = self.online.preprocess(batch.all_obs)
             b = batch.actions.shape[0]
+            # the target network's forward needs nothing from this step's online passes: overlap it
+            future = self._helper.submit(self._target_probs, x[b:]) if self._helper is not None else None
             logits = self.online(x[:b])
-            target_1, target_n = self.targets(batch, x[b:])
+            target_1, target_n = self.targets(batch, x[b:], future)
         terms = dqfd_loss(
             logits,
             batch.actions,

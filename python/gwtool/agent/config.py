@@ -48,6 +48,7 @@ class AgentConfig:
     precision: str = "bf16"  # "bf16" autocast on CPUs with AMX/AVX-512-bf16, else "fp32"
     channels_last: bool = True
     fused_step: bool = True  # with bf16: one compiled pass for Adam + soft update + bf16 copies of the wide layers
+    parallel_target: bool = False  # run the target net's forward on a second thread, overlapping the online passes
     seed: int = 0
 
     def __post_init__(self) -> None:

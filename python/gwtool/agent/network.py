@@ -77,7 +77,9 @@ class RainbowNetwork(nn.Module):
             h = self.features(x)
             hv = torch.relu(self.value_hidden(h, noisy))
             ha = torch.relu(self.adv_hidden(h, noisy))
-        # the small output layers stay float32 so atom logits and expected Q keep full precision
-        v = self.value_out(hv.float(), noisy).view(-1, 1, self.atoms)
-        a = self.adv_out(ha.float(), noisy).view(-1, self.n_actions, self.atoms)
+        # the small output layers stay float32 (also inside a caller's autocast region) so atom logits and
+        # expected Q keep full precision
+        with torch.autocast("cpu", enabled=False):
+            v = self.value_out(hv.float(), noisy).view(-1, 1, self.atoms)
+            a = self.adv_out(ha.float(), noisy).view(-1, self.n_actions, self.atoms)
         return v + a - a.mean(dim=1, keepdim=True)
