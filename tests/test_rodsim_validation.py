@@ -397,18 +397,18 @@ def test_case8_axial_stretch(ratio):
 
 
 # ---------------------------------------------------------------- case 9
-def test_case9_first_mode_frequency_and_numerical_decay():
+@pytest.mark.parametrize("dt", [1e-3, 5e-4])
+def test_case9_first_mode_frequency_and_numerical_decay(dt):
     """f1 = 1.8751^2 / (2 pi) sqrt(EI / (rho A L^4)) = 8.67 Hz; backward Euler decays at about w^2 h / 2."""
     sec = section(R_WIRE)
     f1 = 1.8751**2 / (2 * math.pi) * math.sqrt(sec["EI"] / (RHO * math.pi * R_WIRE**2 * L_CANT**4))
     assert f1 == pytest.approx(8.67, abs=0.01)
-    dt = 1e-3
     sim, tip = cantilever(50, dt=dt)
     tip_load(sim, tip, np.array([0.0, -1e-3, 0.0]))  # small static deflection, then release
     equilibrium(sim)
     tip_load(sim, tip, np.zeros(3))
     ys = []
-    for _ in range(1000):
+    for _ in range(int(round(1.0 / dt))):  # one simulated second
         sim.step(1)
         ys.append(sim.positions[tip, 1])
     y = np.asarray(ys)
