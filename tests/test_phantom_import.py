@@ -167,3 +167,16 @@ def test_entry_in_mid_vessel_splits_it(tmp_path):
     d = ph.entry_direction
     main_dir = tree["main"].points_mm[-1] - tree["main"].points_mm[0]
     assert d @ main_dir / np.linalg.norm(main_dir) > 0.99
+
+
+def test_large_photo_uses_a_working_copy_for_illumination(tmp_path):
+    """A 1440 px photo (illumination estimated at half size): same topology, lengths scale with the pixels."""
+    specs = tree_specs()
+    tree = sample_tree(specs, step_mm=0.05)
+    cov = coverage_from_supersampled(rasterise(tree, (1440, 1440), 0.25, 2), 2)
+    path = tmp_path / "large.jpg"
+    assert cv2.imwrite(str(path), render_variant(cov, "photo", seed=9)[..., ::-1])
+    ph = import_image(path, write=False, mm_per_px=0.25)
+    rep = compare_topology(ph, tree_truth(specs, tree, 0.25))
+    assert rep.ok, rep.text()
+    assert ph.vessels[0].length_px * 0.25 == pytest.approx(360.0, rel=0.03)

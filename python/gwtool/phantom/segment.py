@@ -17,6 +17,9 @@ import numpy as np
 from gwtool.errors import GwtoolError
 
 
+WORK_SIDE = 1024  # illumination is smooth: estimate it on at most this many px a side
+
+
 @dataclass
 class SegmentParams:
     """Segmentation knobs; defaults suit phone/camera photos of acrylic trainers and clean masks."""
@@ -52,7 +55,7 @@ def _polarity(g: np.ndarray, sigma: float) -> str:
     import cv2
     from scipy.stats import skew
 
-    d = g - cv2.GaussianBlur(g, (0, 0), sigma)
+    d = g - _wide_blur(g, sigma)
     return "dark" if skew(d.ravel()) < 0 else "bright"
 
 
@@ -64,36 +67,46 @@ def _closing_background(g: np.ndarray, frac: float) -> np.ndarray:
     import cv2
 
     h, w = g.shape
-    f = max(1, int(np.ceil(max(h, w) / 800)))
-    small = cv2.resize(g, (w // f, h // f), interpolation=cv2.INTER_AREA) if f > 1 else g
-    r = max(8, int(round(frac * max(small.shape))))
+    r_full = max(8.0, frac * max(h, w))
+    f = max(1, int(r_full // 8))  # work where the closing disc is ~8 px: its cost grows with the disc area
+    small = cv2.resize(g, (max(1, w // f), max(1, h // f)), interpolation=cv2.INTER_AREA) if f > 1 else g
+    r = max(2, int(round(r_full / f)))
     k = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * r + 1, 2 * r + 1))
     bg = cv2.GaussianBlur(cv2.morphologyEx(small, cv2.MORPH_CLOSE, k, borderType=cv2.BORDER_REFLECT), (0, 0), r / 2)
     return cv2.resize(bg, (w, h), interpolation=cv2.INTER_LINEAR) if f > 1 else bg
 
 
-def _vessel_signal(g: np.ndarray, sigma: float, closing_frac: float) -> np.ndarray:
-    """Illumination-free vessel contrast in [0, 1] for dark vessels: 1 - image / background.
+def _wide_blur(x: np.ndarray, sigma: float) -> np.ndarray:
+    """Gaussian blur with a large sigma, computed on a copy shrunk by ~sigma/4 (the result is that smooth)."""
+    import cv2
+
+    q = max(1, int(sigma // 4))
+    if q == 1:
+        return cv2.GaussianBlur(x, (0, 0), sigma)
+    h, w = x.shape
+    small = cv2.resize(x, (max(1, w // q), max(1, h // q)), interpolation=cv2.INTER_AREA)
+    return cv2.resize(cv2.GaussianBlur(small, (0, 0), sigma / q), (w, h), interpolation=cv2.INTER_LINEAR)
+
+
+def _background(g: np.ndarray, sigma: float, closing_frac: float) -> np.ndarray:
+    """Illumination under dark vessels, so that 1 - image / background is the vessel contrast in [0, 1].
 
     The first vessel estimate comes from a closing (a black top-hat); the background is then
     re-estimated by normalised convolution over the non-vessel pixels, twice.
     """
     import cv2
 
-    s = np.clip(1.0 - g / np.maximum(_closing_background(g, closing_frac), 1e-3), 0.0, 1.0)
-    if s.max() - s.min() < 1e-6:
-        return s
-    fg = s > _otsu(s)
+    bg = np.maximum(_closing_background(g, closing_frac), 1e-3)
     for _ in range(2):
-        w = (~cv2.dilate(fg.astype(np.uint8), np.ones((5, 5), np.uint8)).astype(bool)).astype(np.float32)
-        num = cv2.GaussianBlur(g * w, (0, 0), sigma)
-        den = cv2.GaussianBlur(w, (0, 0), sigma)
-        bg = np.where(den > 1e-3, num / np.maximum(den, 1e-3), float(np.median(g[w > 0])) if w.any() else 1.0)
-        s = np.clip(1.0 - g / np.maximum(bg, 1e-3), 0.0, 1.0)
+        s = np.clip(1.0 - g / bg, 0.0, 1.0)
         if s.max() - s.min() < 1e-6:
-            return s
+            return bg
         fg = s > _otsu(s)
-    return s
+        w = (~cv2.dilate(fg.astype(np.uint8), np.ones((5, 5), np.uint8)).astype(bool)).astype(np.float32)
+        num, den = _wide_blur(g * w, sigma), _wide_blur(w, sigma)
+        fill = float(np.median(g[w > 0])) if w.any() else 1.0
+        bg = np.maximum(np.where(den > 1e-3, num / np.maximum(den, 1e-3), fill), 1e-3)
+    return bg
 
 
 def _separation(s: np.ndarray) -> float:
@@ -120,23 +133,36 @@ def segment_lumen(image: np.ndarray, entry_px: tuple[float, float] | None = None
     if float(np.nanmax(image) - np.nanmin(image)) < 0.02:
         raise GwtoolError("image is empty or uniform (no contrast)", path)
     h, w = image.shape[:2]
-    sigma_bg = max(8.0, p.background_sigma_frac * max(h, w))
+    # Illumination, polarity and channel are decided on a working copy of at most WORK_SIDE px.
+    f = max(1, int(np.ceil(max(h, w) / WORK_SIDE)))
+    def work(x: np.ndarray) -> np.ndarray:
+        return cv2.resize(x, (w // f, h // f), interpolation=cv2.INTER_AREA) if f > 1 else x
+
+    sigma_bg = max(8.0, p.background_sigma_frac * max(h, w) / f)
     channels = {"grey": image if image.ndim == 2 else image @ np.array([0.299, 0.587, 0.114], np.float32)}
     if image.ndim == 3:
         channels.update({"red": image[..., 0], "green": image[..., 1], "blue": image[..., 2]})
     best = None
     for name, ch in channels.items():
-        g = cv2.GaussianBlur(np.ascontiguousarray(ch, np.float32), (0, 0), p.smooth_sigma_px)
+        ch = np.ascontiguousarray(ch, np.float32)
+        g = cv2.GaussianBlur(work(ch), (0, 0), max(0.5, p.smooth_sigma_px / f))
         pol = _polarity(g, sigma_bg) if p.polarity == "auto" else p.polarity
-        s = _vessel_signal(g if pol == "dark" else 1.0 - g, sigma_bg, p.closing_frac)
+        o = g if pol == "dark" else 1.0 - g
+        bg = _background(o, sigma_bg, p.closing_frac)
+        s = np.clip(1.0 - o / bg, 0.0, 1.0)
         if s.max() - s.min() < 1e-6:
             continue
         sep = _separation(s)
         if best is None or sep > best[0]:
-            best = (sep, name, pol, s)
+            best = (sep, name, pol, bg, ch)
     if best is None:
         raise GwtoolError("no vessel found (no contrast after illumination correction)", path)
-    _, channel, polarity, s = best
+    _, channel, polarity, bg, ch = best
+    g = cv2.GaussianBlur(ch, (0, 0), p.smooth_sigma_px)
+    o = g if polarity == "dark" else 1.0 - g
+    if f > 1:
+        bg = cv2.resize(bg, (w, h), interpolation=cv2.INTER_LINEAR)
+    s = np.clip(1.0 - o / bg, 0.0, 1.0)
     # Half-way between the background and vessel levels (Otsu classes): an unbiased edge for blurred walls.
     t0 = _otsu(s)
     lo_level, hi_level = float(np.median(s[s < t0])), float(np.median(s[s >= t0]))

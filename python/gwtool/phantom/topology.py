@@ -61,8 +61,8 @@ def compare_topology(ph, truth, position_tol_px: float = 6.0, bifurcation_tol_ra
         rep.problems.append("a bifurcation is misplaced")
     if rep.max_end_error_px > position_tol_px:
         rep.problems.append("a vessel end is misplaced")
-    entry = min(t.nodes, key=lambda n: t.nodes[n]["dist_px"])
-    if rep.entry_error_px > position_tol_px + t.nodes[entry]["radius"]:  # a skeleton retracts ~r from a cut end
+    r_entry = float(np.median(t.edges[ph.vessels[0].edges[0]]["radii"]))
+    if rep.entry_error_px > position_tol_px + r_entry:  # a skeleton retracts by up to ~r from a cut end
         rep.problems.append("entry misplaced")
     if abs(rep.main_length_px[0] / rep.main_length_px[1] - 1) > length_tol:
         rep.problems.append("main vessel length off by more than 3 %")
