@@ -122,7 +122,7 @@ def test_max_steps_truncates_and_rewards_sum(env):
     total, events, n = 0.0, 0, 0
     prev = 0
     while True:
-        obs, r, term, trunc, info = e.step(2)  # rotating in place never reaches the goal
+        obs, r, term, trunc, info = e.step(n % 2)  # forward, back, forward, ...: the tip stays near the start
         n += 1
         total += r
         events += info["subgoals_reached"] > prev
@@ -203,3 +203,14 @@ def test_bad_arguments_are_clear_errors():
     e.reset(seed=0)
     with pytest.raises(ValueError, match="invalid action"):
         e.step(3)
+
+
+def test_3d_phantom_wire_seen_through_the_camera():
+    e = GuidewireEnv(phantom="rca3d", stage="proximal", seed=0)
+    obs, info = e.reset(seed=0, options={"initial_motion": False})
+    for _ in range(5):
+        obs, r, term, trunc, info = e.step(0)
+    assert not trunc
+    np.testing.assert_allclose(info["tip_px"], e.phantom.project(np.asarray(info["tip_mm"])[None])[0], atol=1e-9)
+    assert abs(info["tip_mm"][2]) > 1e-3  # a real 3D position, not a plate
+    assert e.last_frame[42, 42] == e.config.wire_grey and (e.last_frame == 255).sum() > 40

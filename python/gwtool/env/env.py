@@ -121,8 +121,9 @@ class GuidewireEnv(gym.Env):
         self.config = cfg
         self.render_mode = render_mode
         self.phantom = ph = load_phantom(phantom)
-        if getattr(ph, "is_3d", False):
-            raise GwtoolError("the environment drives 2D (mask) phantoms; 3D phantoms are not supported yet", ph.id)
+        # 3D phantoms (a tube tree): the wire moves in 3D and is seen through the phantom's camera.
+        self.is_3d = bool(getattr(ph, "is_3d", False))
+        self._camera = ph.camera if self.is_3d else None
         self.mm_per_px = float(ph.mm_per_px)
         self.target_names = resolve_targets(ph, stage, targets)
         self.stage = stage
@@ -151,11 +152,16 @@ class GuidewireEnv(gym.Env):
 
     # -- construction -------------------------------------------------------------------------
     def _build_wire(self, ph, device, seed, cfg: EnvConfig):
-        from gwtool.rodsim import Catheter, Lumen2D, Wire
+        from gwtool.rodsim import Catheter, Lumen2D, TubeTree, Wire
 
         dev = load_device(device)
-        lumen = Lumen2D(np.asarray(ph.mask, dtype=bool), float(ph.mm_per_px), float(ph.depth_mm))
-        path_mm = np.asarray(ph.catheter_path_px, dtype=np.float64) * float(ph.mm_per_px)
+        if self.is_3d:
+            tubes = ph.tubes_mm
+            lumen = TubeTree(polylines_mm=[t[0] for t in tubes], radii_mm=[t[1] for t in tubes])
+            path_mm = np.asarray(ph.catheter_path_mm, dtype=np.float64)
+        else:
+            lumen = Lumen2D(np.asarray(ph.mask, dtype=bool), float(ph.mm_per_px), float(ph.depth_mm))
+            path_mm = np.asarray(ph.catheter_path_px, dtype=np.float64) * float(ph.mm_per_px)
         cath = Catheter(path_mm=path_mm, inner_diameter_mm=float(ph.catheter_inner_diameter_mm))
         try:
             return Wire(dev, lumen, cath, tip_offset_mm=0.0, seed=int(seed or 0), command_duration_s=cfg.command_duration_s)
@@ -168,14 +174,21 @@ class GuidewireEnv(gym.Env):
         return (_make_env, (self._init_kwargs,))
 
     # -- state ----------------------------------------------------------------------------------
+    def to_px(self, points_mm) -> np.ndarray:
+        """Phantom image pixels (..., 2) of world points in mm: x/mm_per_px, y/mm_per_px in 2D, the camera in 3D."""
+        p = np.asarray(points_mm, dtype=np.float64)
+        if self._camera is not None:
+            return np.asarray(self._camera.project(p.reshape(-1, 3)), dtype=np.float64).reshape(p.shape[:-1] + (2,))
+        return p[..., :2] / self.mm_per_px
+
     def wire_px(self) -> np.ndarray:
         """Wire node positions (n, 2) in phantom pixels (x, y), node 0 proximal."""
-        return np.asarray(self.wire.positions)[:, :2] / self.mm_per_px
+        return self.to_px(self.wire.positions)
 
     def _read_wire(self) -> None:
         pos = np.asarray(self.wire.positions)
         self._tip_mm = pos[-1].copy()
-        self._wire_px = pos[:, :2] / self.mm_per_px
+        self._wire_px = self.to_px(pos)
         self._tip_px = self._wire_px[-1].copy()
 
     @property

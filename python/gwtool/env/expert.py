@@ -94,7 +94,9 @@ class ScriptedExpert:
         return g
 
     def _heading(self) -> np.ndarray:
-        d = np.asarray(self.env.wire.tip_direction, dtype=np.float64)[:2]
+        """Unit direction of the tip in the image (the last wire edge as seen)."""
+        px = self.env._wire_px
+        d = px[-1] - px[-2]
         n = np.linalg.norm(d)
         return d / n if n > 1e-12 else np.array([1.0, 0.0])
 
@@ -127,7 +129,7 @@ class ScriptedExpert:
         fwd = Command(advance_mm=env.config.advance_mm, rotate_deg=0.0)
         best_k, best = 0, np.inf
         self.trials += 1
-        here = np.asarray(wire.tip_position, dtype=np.float64)[:2] / env.mm_per_px
+        here = env.to_px(wire.tip_position)
         base = self._score(g, here)
         # A candidate that makes this much progress toward the goal is taken without trying more.
         good = cfg.accept_fraction * cfg.trial_forwards * env.config.advance_mm / env.mm_per_px
@@ -145,7 +147,7 @@ class ScriptedExpert:
                     wire.step(fwd)
                     if wire.flags.sim_error:
                         break
-                    tip = np.asarray(wire.tip_position, dtype=np.float64)[:2] / env.mm_per_px
+                    tip = env.to_px(wire.tip_position)
                     score = self._score(g, tip)
                     if score >= 1e5 or score <= -1e6:
                         break

@@ -117,14 +117,16 @@ def path_picture(env: GuidewireEnv, episodes: list[ExpertEpisode], scale: int = 
         if len(trace) >= 2:
             cv2.polylines(img, [ov._pts(trace)], False, colour, max(1, scale), cv2.LINE_AA, 4)
         ov._disc(img, trace[-1], 2.5, colour)
-    panel = np.full((img.shape[0], 300, 3), 255, np.uint8)
+    labels = [f"{ep.target}: {'reached' if ep.success else ep.info.get('terminal_reason', '') or 'not reached'}, {ep.steps} steps"
+              for ep in episodes]
+    width = max([cv2.getTextSize(t, cv2.FONT_HERSHEY_SIMPLEX, 0.5, 1)[0][0] for t in labels] + [250]) + 64
+    panel = np.full((img.shape[0], width, 3), 255, np.uint8)
     cv2.putText(panel, f"{env.phantom.id}: scripted expert", (12, 28), cv2.FONT_HERSHEY_SIMPLEX, 0.6, (0, 0, 0), 1, cv2.LINE_AA)
-    for k, ep in enumerate(episodes):
+    for k, label in enumerate(labels):
         colour = _TRACE_COLOURS[k % len(_TRACE_COLOURS)]
-        result = "reached" if ep.success else ep.info.get("terminal_reason", "") or "not reached"
         y = 62 + 26 * k
         cv2.line(panel, (12, y - 5), (40, y - 5), colour, 3, cv2.LINE_AA)
-        cv2.putText(panel, f"{ep.target}: {result}, {ep.steps} steps", (48, y), cv2.FONT_HERSHEY_SIMPLEX, 0.5, (0, 0, 0), 1, cv2.LINE_AA)
+        cv2.putText(panel, label, (48, y), cv2.FONT_HERSHEY_SIMPLEX, 0.5, (0, 0, 0), 1, cv2.LINE_AA)
     y = 62 + 26 * len(episodes) + 10
     for text, colour in (("tip path (thin), final wire (thick)", (90, 90, 90)), ("goal: ring", (90, 90, 90)), ("terminal signal", (220, 0, 0))):
         cv2.putText(panel, text, (12, y), cv2.FONT_HERSHEY_SIMPLEX, 0.45, colour, 1, cv2.LINE_AA)
