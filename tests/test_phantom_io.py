@@ -164,6 +164,14 @@ def _bad_images(tmp_path):
     return cases
 
 
+def test_output_path_that_is_a_file(tmp_path, monkeypatch, capsys):
+    cv2.imwrite(str(tmp_path / "good.png"), _good_image(tmp_path))
+    (tmp_path / "taken").write_text("x")
+    code, err = _cli(monkeypatch, capsys, "phantom", "import", str(tmp_path / "good.png"), "-o", str(tmp_path / "taken"))
+    assert code == 2 and "not a folder" in err and "taken" in err
+    assert (tmp_path / "taken").read_text() == "x"
+
+
 def test_bad_images_exit_2_one_line_and_leave_output_untouched(tmp_path, monkeypatch, capsys):
     out = tmp_path / "out"
     out.mkdir()

@@ -25,8 +25,10 @@ def list_bundled() -> list[str]:
 def resolve(name_or_path: str | Path) -> Path:
     """A bundled name or a folder path -> the phantom folder."""
     p = Path(name_or_path)
-    if not p.exists() and isinstance(name_or_path, str) and "/" not in name_or_path:
+    if (p / "phantom.yaml").is_file():
+        return p
+    if isinstance(name_or_path, str) and "/" not in name_or_path and name_or_path not in (".", ".."):
         cand = bundled_root() / name_or_path
-        if cand.is_dir():
+        if (cand / "phantom.yaml").is_file():
             return cand
     return p

@@ -23,7 +23,11 @@ def import_image(image_path: str | Path, out_dir: str | Path | None = None, entr
     """
     from gwtool.phantom.phantom import Phantom
 
+    from gwtool.phantom.persist import check_output_folder
+
     image_path = Path(image_path)
+    if write and out_dir is not None:
+        check_output_folder(Path(out_dir))
     img = read_image(image_path)
     warnings, notes = [], []
     if mm_per_px is None:

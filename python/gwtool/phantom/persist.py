@@ -181,6 +181,12 @@ def encode_png(img: np.ndarray) -> bytes:
     return buf.tobytes()
 
 
+def check_output_folder(folder: Path) -> None:
+    """Refuse an output path that is a file (before any work is done)."""
+    if folder.exists() and not folder.is_dir():
+        raise GwtoolError("output path exists and is not a folder", folder)
+
+
 def write_folder(ph, folder: Path, extra_files: dict[str, bytes]) -> Path:
     """Write phantom.yaml + mask.png + extras into a temp folder, then move them into `folder`."""
     from gwtool.phantom.phantom import content_hash
@@ -190,8 +196,12 @@ def write_folder(ph, folder: Path, extra_files: dict[str, bytes]) -> Path:
     mask_b = encode_png(ph.mask.astype(np.uint8) * 255)
     files = {"phantom.yaml": text, ph.doc.mask: mask_b, **extra_files}
     folder = Path(folder)
-    folder.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{folder.name}.", dir=folder.parent))
+    check_output_folder(folder)
+    try:
+        folder.parent.mkdir(parents=True, exist_ok=True)
+        tmp = Path(tempfile.mkdtemp(prefix=f".{folder.name}.", dir=folder.parent))
+    except OSError as exc:
+        raise GwtoolError(f"cannot write the phantom folder ({exc.strerror})", folder) from None
     try:
         for name, data in files.items():
             (tmp / name).write_bytes(data)
@@ -201,6 +211,9 @@ def write_folder(ph, folder: Path, extra_files: dict[str, bytes]) -> Path:
             for name in files:
                 os.replace(tmp / name, folder / name)
             shutil.rmtree(tmp, ignore_errors=True)
+    except OSError as exc:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise GwtoolError(f"cannot write the phantom folder ({exc.strerror})", folder) from None
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
