@@ -100,6 +100,17 @@ def test_tree_branch_count_and_main_vessel(tmp_path, kind, ext):
     main_end = ph.graph.nodes[ph.vessels[0].edges[-1][1]]["xy"]
     assert np.linalg.norm(main_end - tree["main"].points_mm[-1]) < 4.0
     assert ph.vessels[0].length_px == pytest.approx(360.0, rel=0.03)
+    # path length from the entry to every vessel end, against the parametric tree
+    spec = {v.name: v for v in tree_specs()}
+
+    def truth_path(name: str) -> float:
+        v = spec[name]
+        return v.length_mm + (0.0 if v.parent is None else truth_path(v.parent) - spec[v.parent].length_mm + v.origin_mm)
+
+    for name, v in tree.items():
+        end = min((n for n in ph.graph if ph.graph.out_degree(n) == 0),
+                  key=lambda n: np.linalg.norm(ph.graph.nodes[n]["xy"] - v.points_mm[-1]))
+        assert ph.graph.nodes[end]["dist_px"] == pytest.approx(truth_path(name), rel=0.03), name
     # the sub-branch hangs off side vessel b, not off the main vessel
     parents = sorted(v.parent for v in ph.vessels[1:])
     assert parents.count(0) == 3 and len([p for p in parents if p not in (0, None)]) == 1

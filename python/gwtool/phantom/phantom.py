@@ -24,25 +24,25 @@ class Phantom:
     """A vessel phantom in image pixels (x = column, y = row); see docs/contracts.md, gwtool.phantom."""
 
     id: str
-    mask: np.ndarray
+    mask: np.ndarray = field(repr=False)
     mm_per_px: float
     depth_mm: float
     entry_px: np.ndarray
     entry_direction: np.ndarray
-    catheter_path_px: np.ndarray
+    catheter_path_px: np.ndarray = field(repr=False)
     catheter_inner_diameter_mm: float
-    graph: nx.DiGraph
-    vessels: list
+    graph: nx.DiGraph = field(repr=False)
+    vessels: list = field(repr=False)
     zones: dict[str, list[float]]
-    targets: dict[str, Target]
+    targets: dict[str, Target] = field(repr=False)
     stages: dict[str, list[str]]
-    doc: S.PhantomDoc
+    doc: S.PhantomDoc = field(repr=False)
     folder: Path | None = None
-    image: np.ndarray | None = None
+    image: np.ndarray | None = field(default=None, repr=False)
     hash: str = ""
     warnings: list[str] = field(default_factory=list)  # what the user should check (ignored structures, loops)
     notes: list[str] = field(default_factory=list)  # what was decided for them (entry found, scale assumed)
-    _distance: object = None
+    _distance: object = field(default=None, repr=False)
 
     # ----- 3D -----------------------------------------------------------------------------
     @property
