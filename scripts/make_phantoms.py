@@ -2,6 +2,9 @@
 pipeline as a user's photo, place the parametric targets/zones, and check the imported topology.
 
     PYTHONPATH=python python scripts/make_phantoms.py [--out phantoms] [--only lad2d|rca3d]
+    # a lad2d variant with a tighter stenosis and another photo noise draw, written elsewhere:
+    PYTHONPATH=python python scripts/make_phantoms.py --only lad2d --out /tmp/variants \
+        --stenosis-mm 1.2 --obstruction-mm 1.1 --seed 3
 """
 
 from __future__ import annotations
@@ -98,11 +101,21 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--out", type=Path, default=Path(__file__).resolve().parent.parent / "phantoms")
     ap.add_argument("--only", choices=["lad2d", "rca3d"])
+    ap.add_argument("--seed", type=int, default=None, help="photo noise/texture seed (default: the bundled one)")
+    ap.add_argument("--stenosis-mm", type=float, default=Lad2dParams.stenosis_diameter_mm)
+    ap.add_argument("--ostium-mm", type=float, default=Lad2dParams.med_side_ostium_mm, help="med-side ostium")
+    ap.add_argument("--obstruction-mm", type=float, default=Lad2dParams.distal_obstruction_mm)
+    ap.add_argument("--wave", type=float, default=None, help="rca3d relative wall ripple (default 0.12)")
     a = ap.parse_args()
     if a.only in (None, "lad2d"):
-        make_lad2d(a.out)
+        p = Lad2dParams(stenosis_diameter_mm=a.stenosis_mm, med_side_ostium_mm=a.ostium_mm,
+                        distal_obstruction_mm=a.obstruction_mm)
+        make_lad2d(a.out, p, seed=0 if a.seed is None else a.seed)
     if a.only in (None, "rca3d"):
-        make_rca3d(a.out)
+        from gwtool.phantom.rca3d import Rca3dParams
+
+        rp = Rca3dParams() if a.wave is None else Rca3dParams(wave_amplitude=a.wave)
+        make_rca3d(a.out, rp, seed=1 if a.seed is None else a.seed)
 
 
 if __name__ == "__main__":
