@@ -48,6 +48,13 @@ def test_expert_does_not_change_the_state(env):
         env.step(a)
 
 
+def test_expert_episodes_are_deterministic_under_a_seed(env):
+    a = run_expert_episode(env, "prox-side", 42)
+    b = run_expert_episode(env, "prox-side", 42)
+    assert a.actions == b.actions and np.array_equal(np.stack(a.frames), np.stack(b.frames))
+    assert a.success and a.total_reward == pytest.approx(-0.001 * sum(r != 0 for r in a.rewards))
+
+
 def test_demo_script_and_navigate_commands(tmp_path):
     from typer.testing import CliRunner
 
@@ -62,6 +69,11 @@ def test_demo_script_and_navigate_commands(tmp_path):
     assert len(eps) == 1 and eps[0].target == "prox-main" and eps[0].success and eps[0].source == "script"
     assert eps[0].frames.shape == (eps[0].steps + 1, 84, 84)
     assert np.all(np.diff(eps[0].key_times) > 0)
+    # Appending continues the seed sequence instead of repeating episodes.
+    res = runner.invoke(app, ["demo", "script", "--targets", "prox-main", "--episodes", "1", "-o", str(tmp_path / "demos"),
+                              "--seed", "5"])
+    assert res.exit_code == 0, res.output
+    assert [e.seed for e in load_folder(tmp_path / "demos")] == [5, 6]
     res = runner.invoke(app, ["navigate", "--phantom", "lad2d", "--target", "prox-main", "-o", str(tmp_path / "nav")])
     assert res.exit_code == 0, res.output
     summary = json.loads((tmp_path / "nav" / "summary.json").read_text())

@@ -13,7 +13,7 @@ def script(
     targets: str = typer.Option("prox-main,prox-side", help="Comma-separated target names (or 'all')."),
     episodes: int = typer.Option(10, help="Successful episodes to write per target (paper: 10)."),
     out: Path = typer.Option(..., "-o", "--out", help="Demonstration folder."),
-    seed: int = typer.Option(0, help="Attempt k (from 1) resets with seed S+k-1."),
+    seed: int = typer.Option(0, help="Attempt k (from 1) resets with seed S+E+k-1 (E: episodes already in the folder)."),
     max_attempts: int = typer.Option(3, help="Give up on a target after this many attempts per wanted episode."),
     device: Optional[Path] = typer.Option(None, help="Device preset YAML (default: the bundled default wire)."),
 ) -> None:
@@ -21,7 +21,7 @@ def script(
     from rich.console import Console
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
-    from gwtool.demo.format import next_episode_path, save_episode
+    from gwtool.demo.format import episode_paths, load_episode, next_episode_path, save_episode
     from gwtool.env.env import GuidewireEnv, resolve_targets
     from gwtool.env.rollout import run_expert_episode
     from gwtool.errors import GwtoolError
@@ -31,8 +31,14 @@ def script(
     console = Console()
     env = GuidewireEnv(phantom=phantom, stage=None, targets=targets, device=device, seed=seed)
     names = resolve_targets(env.phantom, None, targets)
+    existing = episode_paths(out, include_aborted=True) if out.is_dir() else []
+    if existing:
+        first = load_episode(existing[0])
+        if first.phantom_hash and first.phantom_hash != str(env.phantom.hash):
+            raise GwtoolError(f"folder holds demonstrations of another phantom ({first.phantom} {first.phantom_hash})", out)
     written = {n: 0 for n in names}
-    attempts = 0
+    # Appending to a folder continues the seed sequence, so no episode is repeated.
+    attempts = len(existing)
     with Progress(TextColumn("scripted demonstrations {task.description}"), BarColumn(), MofNCompleteColumn(),
                   TimeElapsedColumn(), console=console) as progress:
         task = progress.add_task("", total=episodes * len(names))
@@ -48,7 +54,7 @@ def script(
                     written[name] += 1
                     progress.advance(task)
     total = sum(written.values())
-    console.print(f"wrote {total} episodes to {out}/ in {attempts} attempts: "
+    console.print(f"wrote {total} episodes to {out}/ in {attempts - len(existing)} attempts: "
                   + ", ".join(f"{n} {written[n]}/{episodes}" for n in names))
     short = [n for n in names if written[n] < episodes]
     if short:

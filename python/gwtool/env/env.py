@@ -309,7 +309,7 @@ class GuidewireEnv(gym.Env):
     def step(self, action):
         if self._done:
             raise RuntimeError("GuidewireEnv.step() called after the episode ended; call reset()")
-        if not self.action_space.contains(action):
+        if not (isinstance(action, (int, np.integer)) and 0 <= action < 3) and not self.action_space.contains(action):
             raise ValueError(f"invalid action {action!r}: expected 0 (forward), 1 (backward) or 2 (rotate)")
         from gwtool.rodsim import Command
 
