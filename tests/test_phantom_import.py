@@ -191,3 +191,19 @@ def test_large_photo_uses_a_working_copy_for_illumination(tmp_path):
     rep = compare_topology(ph, tree_truth(specs, tree, 0.25))
     assert rep.ok, rep.text()
     assert ph.vessels[0].length_px * 0.25 == pytest.approx(360.0, rel=0.03)
+
+
+def test_sixteen_bit_colour_and_float_images(tmp_path):
+    """A 16-bit RGB PNG and a float TIFF with a NaN patch import like the 8-bit photo."""
+    specs = y_specs(40.0)
+    tree = sample_tree(specs, step_mm=0.05)
+    cov = coverage_from_supersampled(rasterise(tree, (320, 320), 1.0, 4), 4)
+    rgb = render_variant(cov, "photo", seed=2).astype(np.uint16) * 257
+    cv2.imwrite(str(tmp_path / "c16.png"), rgb[..., ::-1])
+    grey = render_variant(cov, "grey", seed=2).astype(np.float32) / 255 * 7.5
+    grey[300:310, 300:310] = np.nan
+    cv2.imwrite(str(tmp_path / "f32.tif"), grey)
+    for name in ("c16.png", "f32.tif"):
+        ph = import_image(tmp_path / name, write=False, mm_per_px=1.0)
+        rep = compare_topology(ph, tree_truth(specs, tree, 1.0))
+        assert rep.ok, (name, rep.text())

@@ -64,3 +64,13 @@ def test_rca3d_projection_imports_to_the_projected_topology(rca):
                                                               axis=1).sum())}, targets_px={})
     rep = compare_topology(rca, truth)
     assert rep.ok, rep.text()
+
+
+def test_2d_phantom_world_frame():
+    ph = Phantom.load("lad2d")
+    assert not ph.is_3d and ph.tubes_mm == [] and ph.camera is None
+    pts_px = np.array([[10.0, 20.0], [300.5, 200.25]])
+    mm = np.column_stack([pts_px * ph.mm_per_px, np.zeros(2)])
+    assert np.allclose(ph.project(mm), pts_px)
+    assert np.allclose(ph.entry_mm[:2], ph.entry_px * ph.mm_per_px) and ph.entry_mm[2] == 0
+    assert np.allclose(ph.catheter_path_mm[:, :2], ph.catheter_path_px * ph.mm_per_px)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import numpy as np
@@ -32,6 +33,8 @@ def read_image(path: str | Path) -> np.ndarray:
     path = Path(path)
     if not path.is_file():
         raise GwtoolError("no such image file", path)
+    if not os.access(path, os.R_OK):
+        raise GwtoolError("cannot read the file (permission denied)", path)
     if path.suffix.lower() not in SUFFIXES:
         raise GwtoolError(f"unsupported image type {path.suffix!r} (use {', '.join(SUFFIXES)})", path)
     size = _header_size(path)
@@ -40,7 +43,8 @@ def read_image(path: str | Path) -> np.ndarray:
     level = cv2.utils.logging.getLogLevel()
     cv2.utils.logging.setLogLevel(cv2.utils.logging.LOG_LEVEL_SILENT)  # our one-line error replaces its log
     try:
-        img = cv2.imread(str(path), cv2.IMREAD_UNCHANGED | cv2.IMREAD_ANYDEPTH)
+        # ANYDEPTH|ANYCOLOR keeps 16 bit and grey, and applies a camera's EXIF orientation.
+        img = cv2.imread(str(path), cv2.IMREAD_ANYDEPTH | cv2.IMREAD_ANYCOLOR)
     finally:
         cv2.utils.logging.setLogLevel(level)
     if img is None or img.size == 0:
@@ -58,7 +62,7 @@ def read_image(path: str | Path) -> np.ndarray:
         scale = max(float(np.nanmax(img)), 1e-12)
     else:
         scale = float(np.iinfo(img.dtype).max)
-    out = img.astype(np.float32) / scale
+    out = np.nan_to_num(img.astype(np.float32) / scale, nan=0.0, posinf=1.0, neginf=0.0)
     if out.ndim == 3:
         if out.shape[2] == 4:
             out = out[..., :3]
