@@ -199,6 +199,10 @@ def test_bad_arguments_are_clear_errors():
         GuidewireEnv(phantom="lad2d", stage="coronary")
     with pytest.raises(GwtoolError, match="unknown environment setting"):
         GuidewireEnv(phantom="lad2d", config={"step_mm": 1})
+    with pytest.raises(GwtoolError, match="unknown device preset"):
+        GuidewireEnv(phantom="lad2d", device="nosuch")
+    with pytest.raises(GwtoolError, match="no such phantom"):
+        GuidewireEnv(phantom="/nonexistent/phantom")
     e = GuidewireEnv(phantom="lad2d", seed=0)
     e.reset(seed=0)
     with pytest.raises(ValueError, match="invalid action"):

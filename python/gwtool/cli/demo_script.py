@@ -15,7 +15,7 @@ def script(
     out: Path = typer.Option(..., "-o", "--out", help="Demonstration folder."),
     seed: int = typer.Option(0, help="Attempt k (from 1) resets with seed S+E+k-1 (E: episodes already in the folder)."),
     max_attempts: int = typer.Option(3, help="Give up on a target after this many attempts per wanted episode."),
-    device: Optional[Path] = typer.Option(None, help="Device preset YAML (default: the bundled default wire)."),
+    device: Optional[str] = typer.Option(None, help="Device preset name or YAML file (default: the bundled default wire)."),
 ) -> None:
     """Let the scripted expert perform episodes and write the successful ones as demonstration files."""
     from rich.console import Console

@@ -13,7 +13,7 @@ def navigate(
     target: str = typer.Option("all", help="A target name, comma-separated names, or 'all'."),
     out: Path = typer.Option(Path("out/navigate"), "-o", "--out", help="Output folder for path.png and summary.json."),
     seed: int = typer.Option(0, help="Seed of the episodes (target k uses seed S+k)."),
-    device: Optional[Path] = typer.Option(None, help="Device preset YAML (default: the bundled default wire)."),
+    device: Optional[str] = typer.Option(None, help="Device preset name or YAML file (default: the bundled default wire)."),
 ) -> None:
     """Drive the wire through the phantom with the scripted expert and picture the path it took."""
     import json

@@ -76,11 +76,13 @@ def resolve_targets(ph, stage: str | None, targets: str | Sequence[str] | None) 
 
 
 def load_device(device):
-    """A rodsim Device: the default, a Device instance, or a YAML preset file."""
+    """A rodsim Device: the default, a Device instance, a bundled preset name or a device YAML file."""
     from gwtool.rodsim import Device
 
     if device is None:
         return Device.default()
+    if isinstance(device, str) and not device.endswith((".yaml", ".yml")) and not Path(device).exists():
+        return Device.preset(device)
     if isinstance(device, (str, Path)):
         return Device.from_yaml(str(device))
     return device
