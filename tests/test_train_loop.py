@@ -362,10 +362,9 @@ def test_cli_ctrl_c_saves_exits_130_and_resumes(tmp_path):
     env = {**os.environ, "PYTHONPATH": str(Path(__file__).resolve().parents[1] / "python")}
     cmd = [sys.executable, "-m", "gwtool", "train", "--config", str(yaml_path), "--out", str(out), "--no-progress"]
     proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-    deadline = time.time() + 60
-    while time.time() < deadline and not (out / "checkpoints" / "last.pt").exists():  # written after the fill
+    deadline = time.time() + 120
+    while time.time() < deadline and not (out / "episodes.csv").exists():  # a first training episode is done
         time.sleep(0.2)
-    time.sleep(0.3)
     proc.send_signal(signal.SIGINT)
     output, _ = proc.communicate(timeout=60)
     assert proc.returncode == 130, output
