@@ -108,6 +108,18 @@ def test_edit_then_build_recomputes(lad, tmp_path):
     assert ph.targets["first"].path_length_px == pytest.approx(lad.targets["prox-main"].path_length_px - 60, abs=3)
     assert len(ph.targets["med-main"].subgoals_px) > 1.7 * len(lad.targets["med-main"].subgoals_px)
     assert ph.stages == {"proximal": ["first", "prox-side"]}
+    # move the entry to the far end of the first diagonal: the tree is re-oriented from there
+    d1_end = lad.graph.nodes[lad.vessels[1].edges[-1][1]]["xy"]
+    data = yaml.safe_load((out / "phantom.yaml").read_text())
+    data["entry_px"] = [float(d1_end[0]) - 2.0, float(d1_end[1])]
+    del data["zones"]
+    (out / "phantom.yaml").write_text(yaml.safe_dump(data))
+    moved = Phantom.build(out)
+    assert np.linalg.norm(moved.entry_px - d1_end) < 1.0
+    assert np.allclose(moved.catheter_path_px[-1], moved.entry_px)
+    d1 = lad.vessels[1]
+    into_d1 = lad.targets["prox-side"].path_length_px - lad.graph.nodes[d1.origin]["dist_px"]
+    assert moved.targets["prox-side"].path_length_px == pytest.approx(d1.length_px - into_d1, abs=5.0)
 
 
 # ----- bad input -----------------------------------------------------------------------------

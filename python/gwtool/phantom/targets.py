@@ -10,7 +10,7 @@ so a tip still inside the path vessel cannot trigger it.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import networkx as nx
 import numpy as np
@@ -48,7 +48,6 @@ class Target:
     terminal_radius_px: float = 5.0
     edge: tuple[int, int] = (0, 0)
     index: int = 0  # polyline index of the goal on `edge`
-    extra: dict = field(default_factory=dict)
 
 
 def snap(t: nx.DiGraph, xy: np.ndarray) -> tuple[tuple[int, int], int, float]:
