@@ -44,8 +44,11 @@ def expert_demos(agent: RainbowAgent, episodes: int, seed: int) -> list[tuple[np
 
 
 def test_agent_learns_the_toy_env_from_its_own_experience():
-    """300 random steps, then 300 steps each followed by one update: >= 90 % greedy success (chance: about 50 %)."""
-    cfg = AgentConfig(buffer_size=5000, n_step=3, beta_steps=1000, seed=0)
+    """300 random steps, then 300 steps each followed by one update: >= 90 % greedy success (chance: about 50 %).
+
+    Paper settings except a short horizon for 3-step episodes and lr 3e-4 (1e-4 needs ~500 updates here).
+    """
+    cfg = AgentConfig(buffer_size=5000, n_step=3, beta_steps=1000, lr=3e-4, seed=0)
     agent = RainbowAgent(cfg)
     env = ToyGoalSideEnv()
     rng = np.random.default_rng(0)
