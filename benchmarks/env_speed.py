@@ -103,7 +103,8 @@ def main() -> None:
     print(f"env's own work (rendering, task, info, reset): {overhead_us:.0f} us/step -> at most {1e6 / overhead_us:,.0f} steps/s")
     print(f"bare rodsim wire, same command mix: {wire_rate:,.0f} commands/s; env/wire ratio {rate1 / wire_rate:.2f}")
     print(f"2 AsyncVectorEnv envs: {rate2:,.0f} steps/s total ({rate2 / rate1:.2f}x one env; {os.cpu_count()} cores)")
-    print(f"target >= 2000 steps/s on one env: {'met' if rate1 >= 2000 else 'NOT met'}")
+    print(f"target >= 2000 steps/s on one env: {'met' if rate1 >= 2000 else 'NOT met'}"
+          f" (load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores: other work inflates wall times)")
     print(f"steps_per_s={rate1:.0f} steps_per_s_2env={rate2:.0f}")
 
 
