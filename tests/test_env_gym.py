@@ -218,3 +218,21 @@ def test_3d_phantom_wire_seen_through_the_camera():
     np.testing.assert_allclose(info["tip_px"], e.phantom.project(np.asarray(info["tip_mm"])[None])[0], atol=1e-9)
     assert abs(info["tip_mm"][2]) > 1e-3  # a real 3D position, not a plate
     assert e.last_frame[42, 42] == e.config.wire_grey and (e.last_frame == 255).sum() > 40
+
+
+def test_reset_restores_the_start_and_applies_a_seeded_initial_motion(env):
+    cfg = env.config
+    seen = set()
+    for s in range(12):
+        _, info = env.reset(seed=s)
+        n_fwd, n_rot = round(info["roller_mm"] / cfg.advance_mm), round(info["roller_deg"] / cfg.rotate_deg)
+        assert 0 <= n_fwd <= cfg.init_forward_max and 0 <= n_rot <= cfg.init_rotate_max
+        assert info["roller_mm"] == pytest.approx(n_fwd * cfg.advance_mm) and info["roller_deg"] == pytest.approx(n_rot * cfg.rotate_deg)
+        seen.add((n_fwd, n_rot))
+    assert len(seen) >= 4
+    # Without the initial motion every reset puts the wire back exactly where it started.
+    _, a = env.reset(seed=0, options={"initial_motion": False})
+    for _ in range(10):
+        env.step(0)
+    _, b = env.reset(seed=1, options={"initial_motion": False})
+    assert a["roller_mm"] == b["roller_mm"] == 0.0 and np.array_equal(a["tip_mm"], b["tip_mm"])
