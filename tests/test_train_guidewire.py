@@ -22,7 +22,8 @@ from gwtool.train.presets import compose_config  # noqa: E402
 pytestmark = pytest.mark.slow
 torch.set_num_threads(1)
 FULL = os.environ.get("GWTOOL_FULL") == "1"
-AGENT = {"buffer_size": 20_000 if FULL else 3000, "hidden": 512 if FULL else 32, "batch_size": 32 if FULL else 8}
+AGENT = {"buffer_size": 20_000 if FULL else 3000, "hidden": 512 if FULL else 32, "batch_size": 32 if FULL else 8,
+         "precision": "bf16" if FULL else "fp32"}  # small: no torch.compile warm-up
 EPISODES = 20 if FULL else 2
 MAX_STEPS = 500 if FULL else 25
 FILL = 1000 if FULL else 30
