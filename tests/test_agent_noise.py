@@ -3,9 +3,10 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 import torch
 
-from gwtool.agent import AgentConfig, RainbowAgent
+from gwtool.agent import AgentConfig, RainbowAgent, bf16_supported
 from gwtool.agent.noisy import NoisyLinear
 
 torch.set_num_threads(1)
@@ -89,3 +90,15 @@ def test_soft_update_blends_parameters_by_tau_and_leaves_noise_buffers_alone():
     for a, b in zip(eps_t, _eps(agent.target)):
         assert torch.equal(a, b)
     assert all(not torch.equal(a, b) for a, b in zip(eps_o, _eps(agent.target)))
+
+
+@pytest.mark.skipif(not bf16_supported(), reason="CPU without bf16 support runs the float32 path")
+def test_bf16_forward_stays_within_a_fraction_of_an_atom_of_float32():
+    """bf16 autocast (used on AMX CPUs) moves expected Q by far less than the 0.04 atom spacing."""
+    fast = RainbowAgent(AgentConfig(buffer_size=100, seed=9), with_replay=False)
+    exact = RainbowAgent(AgentConfig(buffer_size=100, seed=9, precision="fp32"), with_replay=False)
+    exact.online.load_state_dict(fast.online.state_dict())
+    obs = np.random.default_rng(5).integers(0, 255, (16, 4, 84, 84), dtype=np.uint8)
+    for noisy in (False, True):
+        diff = np.abs(fast.q_values(obs, noisy=noisy) - exact.q_values(obs, noisy=noisy))
+        assert diff.max() < 0.004

@@ -213,6 +213,8 @@ class PrioritizedReplay:
         if self._open_slot < 0:
             raise GwtoolError("replay.add called before replay.start_episode")
         frame = self._frame(next_frame)
+        if not np.isfinite(reward):
+            raise GwtoolError(f"replay.add got a non-finite reward {reward!r}")
         s = self._open_slot
         new = self._alloc()
         self.frames[new] = frame
