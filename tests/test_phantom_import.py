@@ -207,3 +207,27 @@ def test_sixteen_bit_colour_and_float_images(tmp_path):
         ph = import_image(tmp_path / name, write=False, mm_per_px=1.0)
         rep = compare_topology(ph, tree_truth(specs, tree, 1.0))
         assert rep.ok, (name, rep.text())
+
+
+def test_large_dark_clutter_is_not_taken_for_the_tree(tmp_path):
+    """A dark object with more area than the vessel tree (a shadow): broader than any vessel, so the
+    illumination correction makes it background; a compact lumen-like blob loses to the elongated tree."""
+    from gwtool.phantom.segment import SegmentParams, keep_entry_tree
+
+    specs = y_specs(45.0)
+    tree = sample_tree(specs, step_mm=0.05)
+    cov = coverage_from_supersampled(rasterise(tree, (320, 320), 1.0, 4), 4)
+    img = np.ascontiguousarray(render_variant(cov, "photo", seed=4))
+    cv2.circle(img, (245, 60), 42, (70, 40, 40), -1)  # ~5500 px, more than the tree's ~5000 px
+    path = tmp_path / "shadow.png"
+    cv2.imwrite(str(path), img[..., ::-1])
+    ph = import_image(path, write=False, mm_per_px=1.0)
+    assert compare_topology(ph, tree_truth(specs, tree, 1.0)).ok
+    assert not ph.mask[60, 245]
+    # component choice without an entry: a 100x60 px blob (6000 px) against the tree (~5000 px)
+    mask = cov >= 0.5
+    mask[10:70, 200:300] = True
+    assert mask[10:70, 200:300].sum() > (cov >= 0.5).sum()
+    seg = keep_entry_tree(mask, None, SegmentParams(), path)
+    assert not seg.mask[40, 250] and seg.mask.sum() == (cov >= 0.5).sum()
+    assert "disconnected" in seg.warnings[0]

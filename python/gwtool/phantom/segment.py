@@ -175,6 +175,19 @@ def segment_lumen(image: np.ndarray, entry_px: tuple[float, float] | None = None
     return keep_entry_tree(mask, entry_px, p, path, polarity=polarity, channel=channel)
 
 
+def _most_vessel_like(mask: np.ndarray, labels: np.ndarray, sizes: np.ndarray) -> int:
+    """Label of the component with the longest centreline, discounted unless it is elongated.
+
+    A vessel tree of length L and width w has L skeleton px for L*w area (L^2/area = L/w >> 10);
+    a blob (shadow, sticker) has about one skeleton px per sqrt(area).
+    """
+    from skimage.morphology import skeletonize
+
+    skel = np.bincount(labels[skeletonize(mask)], minlength=len(sizes) + 1)[1:].astype(float)
+    tubular = np.clip(skel ** 2 / np.maximum(sizes, 1) / 10.0, 0.0, 1.0)
+    return int(np.argmax(skel * tubular)) + 1
+
+
 def keep_entry_tree(mask: np.ndarray, entry_px, p: SegmentParams, path: object,
                     polarity: str = "bright", channel: str = "mask") -> Segmentation:
     """Keep the 8-connected component containing the entry (or the largest), warn about other big ones."""
@@ -192,7 +205,7 @@ def keep_entry_tree(mask: np.ndarray, entry_px, p: SegmentParams, path: object,
         if keep == 0:
             raise GwtoolError(f"entry ({entry_px[0]:g}, {entry_px[1]:g}) is outside the lumen", path)
     else:
-        keep = int(np.argmax(sizes)) + 1
+        keep = _most_vessel_like(mask, labels, sizes)
     warnings = []
     others = [i + 1 for i, sz in enumerate(sizes)
               if i + 1 != keep and sz >= max(p.min_object_px, p.min_component_frac * sizes[keep - 1])]
