@@ -66,16 +66,17 @@ def register(app: typer.Typer, phantom_app: typer.Typer, demo_app: typer.Typer, 
     @phantom_app.command("build")
     def build_cmd(folder: Path = typer.Argument(..., help="phantom folder with phantom.yaml")) -> None:
         """Recompute graph, catheter, zones, targets' paths, subgoals and terminals after editing phantom.yaml."""
+        from rich.progress import Progress
+
         from gwtool.phantom import Phantom
+        from gwtool.phantom.image_io import read_image
         from gwtool.phantom.preview import render_preview
 
-        ph = Phantom.build(folder)
-        image = None
-        if ph.doc.image and (folder / ph.doc.image).is_file():
-            from gwtool.phantom.image_io import read_image
-
-            image = read_image(folder / ph.doc.image)
-        ph.save(folder, extra_files={"preview.png": render_preview(ph, image)})
+        with Progress(transient=True) as prog:
+            prog.add_task(f"rebuilding {folder}", total=None)
+            ph = Phantom.build(folder)
+            image = read_image(folder / ph.doc.image) if ph.doc.image and (folder / ph.doc.image).is_file() else None
+            ph.save(folder, extra_files={"preview.png": render_preview(ph, image)})
         _summary(ph, f"{ph.id} rebuilt in {folder}")
 
     @phantom_app.command("show")
