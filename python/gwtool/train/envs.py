@@ -25,7 +25,7 @@ def episode_seed(run_seed: int, phase: str, index: int) -> int:
     return int(np.random.SeedSequence([int(run_seed) & 0xFFFFFFFF, _PHASES[phase], int(index)]).generate_state(1)[0])
 
 
-def make_env(cfg: RunConfig, stage: str | None = None) -> Any:
+def make_env(cfg: RunConfig) -> Any:
     """Build the run's environment: GuidewireEnv gets phantom, stage, targets and EnvConfig overrides;
     another env_id ("module:Class" or a registered Gymnasium id) gets `cfg.env` as keyword arguments."""
     import gymnasium as gym
@@ -33,20 +33,24 @@ def make_env(cfg: RunConfig, stage: str | None = None) -> Any:
     if cfg.guidewire:
         import gwtool.env  # noqa: F401  (registers gwtool/Guidewire-v0)
 
-        kwargs: dict[str, Any] = dict(phantom=cfg.phantom, stage=stage or cfg.stage, targets=cfg.targets,
+        kwargs: dict[str, Any] = dict(phantom=cfg.phantom, stage=cfg.stage, targets=cfg.targets,
                                       max_steps=cfg.max_steps, seed=cfg.seed, config=dict(cfg.env) or None)
     else:
         kwargs = dict(cfg.env)
-    try:
-        if ":" in cfg.env_id:
-            import importlib
+    if ":" in cfg.env_id:
+        import importlib
 
-            module, _, name = cfg.env_id.partition(":")
-            env = getattr(importlib.import_module(module), name)(**kwargs)
-        else:
+        module, _, name = cfg.env_id.partition(":")
+        try:
+            env_class = getattr(importlib.import_module(module), name)
+        except (ImportError, AttributeError) as exc:
+            raise GwtoolError(f"cannot find environment class {cfg.env_id!r}: {exc}") from None
+        env = env_class(**kwargs)
+    else:
+        try:
             env = gym.make(cfg.env_id, **kwargs)
-    except (gym.error.Error, ImportError, AttributeError, TypeError) as exc:
-        raise GwtoolError(f"cannot make environment {cfg.env_id!r}: {exc}") from None
+        except gym.error.Error as exc:
+            raise GwtoolError(f"cannot make environment {cfg.env_id!r}: {exc}") from None
     check_spaces(env, cfg.env_id)
     return env
 
