@@ -136,11 +136,12 @@ def filled_agent(config: AgentConfig, seed: int = 0) -> RainbowAgent:
     return agent
 
 
-def rate(fn, n: int) -> float:
-    t0 = time.perf_counter()
+def rate(fn, n: int) -> tuple[float, float]:
+    """(updates per wall-clock second, updates per second of this process's CPU time)."""
+    t0, c0 = time.perf_counter(), time.process_time()
     for _ in range(n):
         fn()
-    return n / (time.perf_counter() - t0)
+    return n / (time.perf_counter() - t0), n / (time.process_time() - c0)
 
 
 def main() -> None:
@@ -167,14 +168,20 @@ def main() -> None:
     for fn in runners.values():  # warm-up (allocator, oneDNN primitive caches)
         rate(fn, 3)
     rates: dict[str, list[float]] = {n: [] for n in runners}
+    cpu_rates: dict[str, list[float]] = {n: [] for n in runners}
     for _ in range(args.rounds):
         for name, fn in runners.items():
-            rates[name].append(rate(fn, args.updates))
+            wall, cpu = rate(fn, args.updates)
+            rates[name].append(wall)
+            cpu_rates[name].append(cpu)
+    print("median over rounds; CPU-time rates discount time slices lost to other processes on a shared machine")
     for name, rs in rates.items():
-        med = statistics.median(rs)
-        print(f"{name:58s} {med:7.2f} updates/s  {1000 / med:7.1f} ms/update  (rounds: {', '.join(f'{r:.1f}' for r in rs)})")
-    ours = statistics.median(rates[OURS])
-    ref = statistics.median(rates["plain reference"])
+        med, cpu = statistics.median(rs), statistics.median(cpu_rates[name])
+        print(f"{name:58s} {med:6.2f} updates/s {1000 / med:7.1f} ms/update | {cpu:6.2f} per CPU-s "
+              f"(rounds: {', '.join(f'{r:.1f}' for r in rs)})")
+    ours, ref = statistics.median(rates[OURS]), statistics.median(rates["plain reference"])
+    cpu_speedup = statistics.median(cpu_rates[OURS]) / statistics.median(cpu_rates["plain reference"])
+    print(f"cpu_time_speedup={cpu_speedup:.2f} load_average_end={os.getloadavg()[0]:.2f}")
     print(f"speedup={ours / ref:.2f} updates_per_s={ours:.2f} reference_updates_per_s={ref:.2f}")
 
 
