@@ -110,3 +110,23 @@ def test_model_of_another_phantom_rejected_on_lad2d(tmp_path):
     path = agent.save(tmp_path / "m.pt", extra={"phantom": "rca3d", "phantom_hash": "x"})
     with pytest.raises(GwtoolError, match="trained on phantom 'rca3d', not 'lad2d'"):
         evaluate(path, tmp_path / "ev", phantom="lad2d", stage="proximal", episodes=1, progress=False)
+
+
+def test_p1_with_scripted_demonstrations(tmp_path):
+    """P1 on lad2d: scripted-expert demonstrations of both proximal targets in permanent slots, DQfD
+    pre-training on them alone, then the WRA fill and training."""
+    from gwtool.demo.format import save_episode
+    from gwtool.env import GuidewireEnv
+    from gwtool.env.rollout import run_expert_episode
+
+    env = GuidewireEnv(phantom="lad2d", stage="proximal", seed=0)
+    n_demo = 0
+    for k, target in enumerate(("prox-main", "prox-side")):
+        demo = run_expert_episode(env, target, seed=k).to_demo(env)
+        save_episode(tmp_path / "demos" / f"episode_{k + 1:05d}.npz", demo)
+        n_demo += demo.steps
+    cfg = compose_config("P1", {"agent": {**AGENT, "pretrain_steps": 10}}, demos=str(tmp_path / "demos"),
+                         episodes=1, max_steps=MAX_STEPS, fill_steps=FILL)
+    c = train(cfg, tmp_path / "P1", progress=False).counters
+    assert (c.demo_episodes, c.demo_transitions, c.pretrain_updates) == (2, n_demo, 10)
+    assert c.fill_wra_steps == FILL and c.episode == 1
