@@ -135,9 +135,9 @@ class RainbowAgent:
     @torch.no_grad()
     def _target_probs(self, next_obs: torch.Tensor) -> torch.Tensor:
         """Target-network atom probabilities (2B, A, Z) of the next states (runs on the helper thread too)."""
-        with torch.no_grad():
-            return torch.softmax(self.target(next_obs).float(), dim=-1)
+        return torch.softmax(self.target(next_obs).float(), dim=-1)
 
+    @torch.no_grad()
     def targets(
         self, batch: ReplayBatch, next_obs: torch.Tensor | None = None, target_probs: Future | None = None
     ) -> tuple[torch.Tensor, torch.Tensor]:
