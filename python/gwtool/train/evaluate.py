@@ -13,6 +13,7 @@ import numpy as np
 from gwtool.fileio import atomic_write_text
 from gwtool.train.config import RunConfig
 from gwtool.train.envs import ZoneLocator, episode_seed, make_env
+from gwtool.train.progress import RunProgress
 from gwtool.train.run import EpisodeLog, EpisodeRecorder
 
 
@@ -69,7 +70,8 @@ def evaluate(model: str | Path, out: str | Path, phantom: str = "lad2d", stage: 
     out = Path(out)
     log = EpisodeLog(out / "episodes.csv")
     rows = []
-    with _bar(progress, episodes) as advance:
+    with RunProgress(progress) as bar:
+        task = bar.add("eval", episodes, 0)
         for number in range(1, episodes + 1):
             t0 = time.perf_counter()
             obs, info = environment.reset(seed=episode_seed(seed, "eval", number))
@@ -82,31 +84,10 @@ def evaluate(model: str | Path, out: str | Path, phantom: str = "lad2d", stage: 
                 rec.step(action, reward, bool(truncated and not terminated), info)
             rows.append(rec.row(number, time.perf_counter() - t0))
             rec.save_trajectory(out / "trajectories", number)
-            advance()
+            bar.advance(task, 1, success=f"{np.mean([r['success'] for r in rows]):.0%}", steps=rows[-1]["steps"])
     environment.close()
     log.rows = rows
     log.flush()
     summary = summarise(rows, str(meta.get("model", Path(model).stem)), ph_id, stage)
     atomic_write_text(out / "summary.json", json.dumps({**asdict(summary), "model_path": str(model)}, indent=2))
     return summary
-
-
-class _bar:
-    """A rich progress bar over evaluation episodes; a no-op when disabled."""
-
-    def __init__(self, enabled: bool, total: int) -> None:
-        self.enabled, self.total, self._p = enabled, total, None
-
-    def __enter__(self):
-        if not self.enabled:
-            return lambda: None
-        from rich.progress import Progress
-
-        self._p = Progress()
-        self._p.__enter__()
-        task = self._p.add_task("eval", total=self.total)
-        return lambda: self._p.update(task, advance=1)
-
-    def __exit__(self, *exc: Any) -> None:
-        if self._p is not None:
-            self._p.__exit__(*exc)

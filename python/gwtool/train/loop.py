@@ -33,6 +33,7 @@ from gwtool.errors import GwtoolError
 from gwtool.train.config import RunConfig, dump_config
 from gwtool.train.envs import ZoneLocator, episode_seed, make_env
 from gwtool.train.fill import ZoneMixedActor, fill_actor
+from gwtool.train.progress import RunProgress
 from gwtool.train.run import EpisodeLog, EpisodeRecorder, RunFolder
 from gwtool.fileio import atomic_write_text
 
@@ -141,7 +142,7 @@ class Trainer:
         previous = _install_sigint(self._on_sigint)
         interrupted = False
         try:
-            with _Progress(self.show_progress) as bar:
+            with RunProgress(self.show_progress) as bar:
                 self.bar = bar
                 if self.counters.phase == "pretrain":
                     self._pretrain()
@@ -407,36 +408,3 @@ def _install_sigint(handler: Callable) -> Any:
 def _restore_sigint(previous: Any) -> None:
     if previous is not None:
         signal.signal(signal.SIGINT, previous)
-
-
-class _Progress:
-    """A rich progress bar with episode, success rate, steps and updates/s; silent when disabled."""
-
-    def __init__(self, enabled: bool) -> None:
-        self.enabled = enabled
-        self._progress = None
-
-    def __enter__(self) -> "_Progress":
-        if self.enabled:
-            from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
-
-            self._progress = Progress(
-                TextColumn("{task.description:>8}"), BarColumn(), MofNCompleteColumn(),
-                TextColumn("success {task.fields[success]}  steps {task.fields[steps]}  updates/s {task.fields[ups]}"),
-                TimeElapsedColumn(),
-            )
-            self._progress.__enter__()
-        return self
-
-    def __exit__(self, *exc: Any) -> None:
-        if self._progress is not None:
-            self._progress.__exit__(*exc)
-
-    def add(self, name: str, total: int, completed: int) -> Any:
-        if self._progress is None:
-            return None
-        return self._progress.add_task(name, total=total, completed=completed, success="-", steps="-", ups="-")
-
-    def advance(self, task: Any, n: int, **fields: Any) -> None:
-        if self._progress is not None and task is not None:
-            self._progress.update(task, advance=n, **fields)
