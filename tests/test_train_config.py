@@ -138,3 +138,15 @@ def test_resume_options_must_match_saved_config():
         check_resume_options(saved, {"stage": "medial"})
     with pytest.raises(GwtoolError, match="--fill policy differs"):
         check_resume_options(saved, {"fill_method": "policy"})
+
+
+TABLE1_TARGETS = {"proximal": {"prox-main", "prox-side"}, "medial": {"med-main", "med-side"},
+                  "distal": {"dist-main", "med-side", "prox-side"}}
+
+
+@pytest.mark.parametrize("name", sorted(TABLE1))
+def test_preset_targets_on_lad2d_are_table1s(name):
+    from gwtool.phantom import Phantom
+
+    stage = PRESETS[name].stage
+    assert set(Phantom.load("lad2d").stages[stage]) == TABLE1_TARGETS[stage]
