@@ -38,7 +38,10 @@ def analyse(run: Path, window: int) -> dict:
     success = np.array([r["success"] in ("1", "true", "True") for r in rows])
     steps = np.array([int(r["steps"]) for r in rows], float)
     last = steps[-100:]
+    first = steps[:100]
     return {
+        "steps_first100": float(first.mean()) if len(first) else float("nan"),
+        "steps_first_sd": float(first.std(ddof=1)) if len(first) > 1 else 0.0,
         "episodes": len(rows),
         "ep95": first_reaching(success, 0.95, window),
         "ep99": first_reaching(success, 0.99, window),
@@ -102,7 +105,8 @@ def main() -> None:
           f"{PAPER['wall_min']:>9.0f}")
     print(f"{'gwtool':>8} {fmt(m['ep95']):>6} {fmt(m['ep99']):>6} {m['steps_last100']:>9.1f} +- {m['steps_sd']:<5.1f} "
           f"{wall_min:>9.1f}")
-    print(f"success over the last 100 episodes: {m['success_last100']:.1%}")
+    print(f"success over the last 100 episodes: {m['success_last100']:.1%}; steps over the first 100: "
+          f"{m['steps_first100']:.1f} +- {m['steps_first_sd']:.1f} (paper 164.8 +- 99.9)")
     print(f"ep95={fmt(m['ep95'])} ep99={fmt(m['ep99'])} steps_last100={m['steps_last100']:.1f} wall_min={wall_min:.1f}")
 
 
