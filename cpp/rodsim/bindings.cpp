@@ -43,6 +43,20 @@ std::vector<TubeSegment> to_segments(const RowMatX& a) {
 PYBIND11_MODULE(_rodsim, m) {
   m.doc() = "rodsim: implicit discrete-elastic-rod core (SI units)";
 
+  m.def(
+      "banded_solve",
+      [](const Eigen::MatrixXd& A, int half_bandwidth, Eigen::VectorXd rhs) {
+        // Factor the band of a symmetric matrix and solve (exposed for tests of the LDL^T).
+        const int n = static_cast<int>(A.rows());
+        BandedLDLT band(n, half_bandwidth);
+        for (int i = 0; i < n; ++i)
+          for (int j = std::max(0, i - half_bandwidth); j <= i; ++j) band.at(i, j) = A(i, j);
+        if (!band.factor()) throw std::invalid_argument("matrix: not positive definite");
+        band.solve(rhs);
+        return rhs;
+      },
+      py::arg("A"), py::arg("half_bandwidth"), py::arg("rhs"));
+
   py::class_<SimParams>(m, "SimParams")
       .def(py::init<>())
       .def_readwrite("dt", &SimParams::dt)
@@ -53,8 +67,12 @@ PYBIND11_MODULE(_rodsim, m) {
       .def_readwrite("max_newton", &SimParams::max_newton)
       .def_readwrite("max_halvings", &SimParams::max_halvings)
       .def_readwrite("line_search_max", &SimParams::line_search_max)
+      .def_readwrite("max_step", &SimParams::max_step)
+      .def_readwrite("predictor", &SimParams::predictor)
       .def_readwrite("dhat", &SimParams::dhat)
       .def_readwrite("kappa", &SimParams::kappa)
+      .def_readwrite("penalty", &SimParams::penalty)
+      .def_readwrite("max_penetration", &SimParams::max_penetration)
       .def_readwrite("friction_eps", &SimParams::friction_eps)
       .def_readwrite("friction_ys", &SimParams::friction_ys)
       .def_readwrite("friction", &SimParams::friction)

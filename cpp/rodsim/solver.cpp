@@ -36,6 +36,12 @@ double end_angle_raw(const Vec3& e, const Vec3& axis) {
   return std::atan2(e.dot(u2), e.dot(u1));
 }
 
+// RODSIM_DEBUG=1 prints every Newton iteration to stderr (read once).
+bool debug_enabled() {
+  static const bool on = std::getenv("RODSIM_DEBUG") != nullptr;
+  return on;
+}
+
 double wrap_pi(double a) { return a - 2.0 * M_PI * std::floor((a + M_PI) / (2.0 * M_PI)); }
 }  // namespace
 
@@ -275,7 +281,8 @@ bool Simulator::compute_frames(const VecX& q) {
   for (int j = 0; j < m_.ne; ++j) {
     const Vec3 e = q.segment<3>(m_.xdof(m_.node_b(j))) - q.segment<3>(m_.xdof(m_.node_a(j)));
     const double len = e.norm();
-    if (!(len > 1e-12) || !std::isfinite(len)) return false;
+    // An edge squeezed below a tenth of its rest length is an invalid (not a stiff) state.
+    if (!(len > 0.1 * m_.rest_len[j]) || !std::isfinite(len)) return false;
     const Vec3 t = e / len;
     if (t.dot(ref_tang_[j]) < -0.999) return false;  // an edge flipped within one step
     Vec3 a = parallel_transport(ref_a1_[j], ref_tang_[j], t);
@@ -424,6 +431,7 @@ double Simulator::evaluate(const VecX& q, const Terms& t, bool grad, bool hess) 
     min_margin_rec_ = kInf;
   }
   const int ns = env_.count();
+  n_active_ = 0;
   if (t.contact && ns > 0) {
     SurfacePoint sp[Environment::kMaxSurfaces];
     Eigen::Matrix<double, 7, 7> H7;
@@ -434,18 +442,20 @@ double Simulator::evaluate(const VecX& q, const Terms& t, bool grad, bool hess) 
       const Vec3 p = (1.0 - s) * q.segment<3>(smp.idx[0]) + s * q.segment<3>(smp.idx[4]);
       env_.evaluate(p, false, sp);
       bool active = false;
+      const double floor_d = p_.penalty > 0 ? -p_.max_penetration : 0.0;
       for (int c = 0; c < ns; ++c) {
         const double d = sp[c].d - r;
-        if (!(d > 0.0)) return kInf;
+        if (!(d > floor_d)) return kInf;
         if (d < p_.dhat) active = true;
         if (t.record) min_margin_rec_ = std::min(min_margin_rec_, d);
       }
       if (!active) continue;
+      ++n_active_;
       env_.evaluate(p, true, sp);
       for (int c = 0; c < ns; ++c) {
         const double d = sp[c].d - r;
         if (d >= p_.dhat) continue;
-        const BarrierValue bv = ipc_barrier(d, p_.dhat);
+        const BarrierValue bv = p_.penalty > 0 ? quadratic_penalty(d, p_.dhat, p_.penalty / p_.kappa) : ipc_barrier(d, p_.dhat);
         E += p_.kappa * bv.b;
         const Vec3 gp = p_.kappa * bv.db * sp[c].grad;
         if (grad) {
@@ -539,6 +549,10 @@ bool Simulator::factor_and_solve() {
       for (int i = 0; i < m_.ndof; ++i) dmax = std::max(dmax, std::abs(band_.diag(i)));
       double shift = 1e-10 * std::max(dmax, 1e-12);
       for (int k = 0; k < 24 && !ok; ++k, shift *= 10.0) ok = band_.factor(shift);
+      // The first positive-definite shift leaves a near-singular matrix whose Newton step shoots
+      // along the (former) negative direction; a further factor 10 keeps the step moderate.
+      if (ok) ok = band_.factor(shift * 10.0);
+      if (debug_enabled()) std::fprintf(stderr, "regularised shift %.3e ok %d\n", shift / 10.0, ok);
       if (!ok) return false;
     }
     band_.solve(dq_);
@@ -598,8 +612,20 @@ bool Simulator::solve_increment(double h, bool dynamic, int& iterations) {
     dq_ = -g_;
     if (!factor_and_solve()) return false;
     double mx = 0, mt = 0;
-    for (int i = 0; i < m_.n; ++i) mx = std::max(mx, dq_.segment<3>(m_.xdof(i)).cwiseAbs().maxCoeff());
-    for (int j = 0; j < m_.ne; ++j) mt = std::max(mt, std::abs(dq_[m_.tdof(j)]));
+    int imx = 0, imt = 0;
+    for (int i = 0; i < m_.n; ++i) {
+      const double v = dq_.segment<3>(m_.xdof(i)).cwiseAbs().maxCoeff();
+      if (v > mx) { mx = v; imx = i; }
+    }
+    for (int j = 0; j < m_.ne; ++j)
+      if (std::abs(dq_[m_.tdof(j)]) > mt) { mt = std::abs(dq_[m_.tdof(j)]); imt = j; }
+    if (mx > p_.max_step) {
+      // Trust-region cap on the position update (a line search alone would accept an overshoot).
+      const double sc = p_.max_step / mx;
+      dq_ *= sc;
+      mx *= sc;
+      mt *= sc;
+    }
     const bool conv = mx < p_.tol_x && mt < p_.tol_theta;
     const double gd = g_.dot(dq_);
     double alpha = 1.0, Et = kInf;
@@ -617,7 +643,7 @@ bool Simulator::solve_increment(double h, bool dynamic, int& iterations) {
       // Within round-off of the minimum: keep q_ as the solution.
       return conv || (mx < 100.0 * p_.tol_x && mt < 100.0 * p_.tol_theta);
     }
-    if (std::getenv("RODSIM_DEBUG")) std::fprintf(stderr, "it %d E %.6e gd %.3e alpha %g mx %.3e mt %.3e\n", it, E, gd, alpha, mx, mt);
+    if (debug_enabled()) std::fprintf(stderr, "it %d E %.6e gd %.3e alpha %g mx %.3e @%d mt %.3e @%d active %d\n", it, E, gd, alpha, mx, imx, mt, imt, n_active_);
     q_ = qtrial_;
     accept_reference();
     if (conv) return true;
@@ -669,7 +695,9 @@ void Simulator::refresh_lag() {
 
 bool Simulator::step_interval(double h, bool dynamic, double f0, double f1, int depth, CommandResult& res) {
   copy_state(stack_[depth], s_);
-  use_guess_ = guess_valid_ && depth == 0;
+  // The drive's predictor, scaled to this (possibly halved) interval.
+  if (slide_active_ && p_.predictor) predict_slide((f1 - f0) * slide_ds_, 0.0, true);
+  use_guess_ = slide_active_ && p_.predictor && guess_valid_;
   for (int i : presc_list_) pend_[i] = pstart_[i] + f1 * (pendall_[i] - pstart_[i]);
   // A static solve that is halved also ramps the loads (continuation).
   load_scale_ = dynamic ? 1.0 : load0_ + f1 * (load1_ - load0_);
@@ -748,10 +776,12 @@ CommandResult Simulator::command(double advance, double rotate, int substeps, do
     refresh_lag();
     const double frac = static_cast<double>(k) / substeps;
     drive_targets(d0.s_base + advance * frac, d0.theta_base + rotate * frac);
-    predict_slide(advance / substeps, rotate / substeps, true);
+    slide_active_ = true;
+    slide_ds_ = advance / substeps;
     pstart_ = s_.q;
     pendall_ = s_.target;
     const bool ok = step_interval(h, true, 0.0, 1.0, 0, res);
+    slide_active_ = false;
     guess_valid_ = false;
     if (!ok) {
       copy_state(s_, stack_.back());
@@ -789,7 +819,31 @@ void Simulator::predict_slide(double ds, double dphi, bool extrapolate) {
     const double u = L > 0 ? (target - arc_[seg]) / L : 0.0;
     guess_.segment<3>(m_.xdof(i)) = a + u * (b - a);
   }
-  for (int j = 0; j < m_.ne; ++j) guess_[m_.tdof(j)] += dphi;
+  (void)dphi;  // turning every edge with the base was measured to give no fewer iterations
+  // Push predicted nodes that would slide into a wall back to a small gap (along the SDF gradient).
+  const int ns = env_.count();
+  if (ns > 0) {
+    SurfacePoint sp[Environment::kMaxSurfaces];
+    for (int i = 0; i < n; ++i) {
+      if (presc_[m_.xdof(i)]) continue;
+      const double r = m_.radius[std::min(i, m_.ne - 1)];
+      Vec3 p = guess_.segment<3>(m_.xdof(i));
+      for (int pass = 0; pass < 3; ++pass) {
+        env_.evaluate(p, true, sp);
+        bool moved = false;
+        for (int c = 0; c < ns; ++c) {
+          const double gap = sp[c].d - r, want = 0.5 * p_.dhat;
+          const double g2 = sp[c].grad.squaredNorm();
+          if (gap < want && g2 > 1e-12) {
+            p += (want - gap) * sp[c].grad / g2;
+            moved = true;
+          }
+        }
+        if (!moved) break;
+      }
+      guess_.segment<3>(m_.xdof(i)) = p;
+    }
+  }
   guess_valid_ = guess_.allFinite();
 }
 

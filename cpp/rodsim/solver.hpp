@@ -25,8 +25,12 @@ struct SimParams {
   int max_newton = 40;
   int max_halvings = 4;             // a failed step is retried as 2, 4, ... 2^max_halvings steps
   int line_search_max = 30;
+  bool predictor = false;           // start drive commands from the slid wire (measured: more iterations)
+  double max_step = 1e-3;           // cap on any node's position update per Newton iteration [m]
   double dhat = 1e-4;               // barrier activation gap [m]
   double kappa = 100.0;             // barrier stiffness [N/m]
+  double penalty = 0.0;             // > 0: quadratic penalty of this stiffness instead of the barrier [N/m]
+  double max_penetration = 2e-4;    // penalty only: a state deeper than this into a wall is rejected [m]
   double friction_eps = 1e-6;       // slip below which friction sticks (a displacement per step) [m]
   double friction_ys = 1e-5;        // slip over which mu falls from static to kinetic [m]
   bool friction = true;
@@ -169,7 +173,9 @@ class Simulator {
   VecX guess_;                    // Newton start predicted by the drive
   std::vector<double> arc_;
   bool guess_valid_ = false, use_guess_ = false;
-  double guess_ds_ = 0, guess_dphi_ = 0;
+  double guess_ds_ = 0, guess_dphi_ = 0, slide_ds_ = 0;
+  bool slide_active_ = false;
+  int n_active_ = 0;  // contact samples inside the barrier zone at the last evaluation
 };
 
 }  // namespace rodsim

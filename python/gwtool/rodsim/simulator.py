@@ -129,8 +129,12 @@ class SimParams:
     tol_theta: float = 1e-6  # ... and every twist update below this [rad]
     max_newton: int = 40
     max_halvings: int = 4  # a failed solve is retried with the step halved, up to this often
+    max_step_mm: float = 1.0  # cap on any node's position update per Newton iteration
+    predictor: bool = False  # start drive commands from the wire slid along itself (measured slower)
     dhat_mm: float = 0.1  # contact barrier acts within this gap
     kappa: float = 100.0  # barrier stiffness [N/m]
+    penalty: float = 0.0  # > 0: quadratic penalty [N/m] instead of the barrier
+    max_penetration_mm: float = 0.2  # penalty only: deeper states are rejected by the line search
     friction: bool = True
     friction_eps_mm: float = 1e-3  # slip below which friction sticks (per step)
     friction_ys_mm: float = 1e-2  # slip over which mu falls from mu_s to mu_k
@@ -142,7 +146,7 @@ class SimParams:
         g = np.asarray(self.gravity, dtype=np.float64)
         if g.shape != (3,) or not np.all(np.isfinite(g)):
             raise ValueError("gravity: expected three finite components [m/s^2]")
-        for name in ("dt", "tol_x_mm", "tol_theta", "dhat_mm", "kappa", "friction_eps_mm", "friction_ys_mm", "sample_spacing_mm"):
+        for name in ("dt", "max_step_mm", "tol_x_mm", "tol_theta", "dhat_mm", "kappa", "friction_eps_mm", "friction_ys_mm", "sample_spacing_mm"):
             v = getattr(self, name)
             if not (np.isfinite(v) and v > 0):
                 raise ValueError(f"{name}: must be positive, got {v}")
@@ -152,8 +156,12 @@ class SimParams:
         p.tol_theta = float(self.tol_theta)
         p.max_newton = int(self.max_newton)
         p.max_halvings = int(self.max_halvings)
+        p.max_step = self.max_step_mm * MM
+        p.predictor = bool(self.predictor)
         p.dhat = self.dhat_mm * MM
         p.kappa = float(self.kappa)
+        p.penalty = float(self.penalty)
+        p.max_penetration = self.max_penetration_mm * MM
         p.friction = bool(self.friction)
         p.friction_eps = self.friction_eps_mm * MM
         p.friction_ys = self.friction_ys_mm * MM

@@ -49,7 +49,7 @@ class WireConfig:
     length_mm: float = 200.0  # simulated distal length
     tip_spacing_mm: float = 1.0
     shaft_spacing_mm: float = 5.0
-    substeps: int = 2
+    substeps: int = 1  # 1 measured fewer Newton iterations per command than 2 or 4
     command_duration_s: float = 0.1
     settle_commands: int = 3  # zero commands run at construction to reach equilibrium
     base_nodes: int = 2  # nodes held by the drive (plus the first edge's twist)
