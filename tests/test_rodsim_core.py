@@ -275,13 +275,14 @@ def test_friction_sticks_below_and_slides_above_the_static_threshold(ratio, move
 
 
 def test_rotation_against_a_wall_feels_friction():
-    """A rod pressed on a plane turned at one end: friction resists, so the far end lags in twist."""
-    results = []
+    """A rod on a plane twisted at one end rolls sideways (surface velocity r dtheta) only with friction."""
+    rolled = []
     for mu in (0.0, 0.5):
         sim, _ = plane_rod(mu, mu)
-        sim.clamp([0], [0])
+        sim.clamp([], [0])
         sim.set_prescribed_twist_rate([0], [10.0])
-        assert sim.step(50).ok
-        results.append(sim.twist[-1])
-    assert results[0] > 0.4  # frictionless: the twist reaches the far end
-    assert results[1] < 0.7 * results[0]
+        y0 = sim.positions[:, 1].mean()
+        assert sim.step(50).ok  # 0.5 rad at the driven end
+        rolled.append(abs(sim.positions[:, 1].mean() - y0))
+    assert rolled[0] < 1e-3
+    assert rolled[1] > 0.5 * R_MM * 0.5

@@ -134,6 +134,7 @@ void Simulator::environment_changed() {
   const size_t cap = samples_.size() * std::max(1, env_.count());
   s_.lag.assign(cap, ContactLag());
   lag_next_.assign(cap, ContactLag());
+  lag_index_.assign(cap, -1);
   s_.nlag = 0;
   s_.lag_valid = false;
   for (auto& st : stack_) st.lag.assign(cap, ContactLag());
@@ -422,6 +423,7 @@ double Simulator::evaluate(const VecX& q, const Terms& t, bool grad, bool hess) 
       }
     }
   }
+  const int ns = env_.count();
   if (t.record) {
     for (int i = 0; i < m_.n; ++i) {
       fn_node_[i].setZero();
@@ -429,8 +431,9 @@ double Simulator::evaluate(const VecX& q, const Terms& t, bool grad, bool hess) 
     }
     nlag_next_ = 0;
     min_margin_rec_ = kInf;
+    if (s_.lag_valid)
+      for (int k = 0; k < s_.nlag; ++k) lag_index_[static_cast<size_t>(s_.lag[k].sample) * ns + s_.lag[k].surface] = k;
   }
-  const int ns = env_.count();
   n_active_ = 0;
   if (t.contact && ns > 0) {
     SurfacePoint sp[Environment::kMaxSurfaces];
@@ -489,6 +492,20 @@ double Simulator::evaluate(const VecX& q, const Terms& t, bool grad, bool hess) 
             L.c = -r * tw_[j].cross(nrm);
             L.p0 = p;
             L.theta0 = q[smp.idx[3]];
+            // Keep the stick anchor of a contact that persists: static friction then holds a
+            // sub-threshold load indefinitely instead of creeping by a fraction of eps per step.
+            const int prev = s_.lag_valid ? lag_index_[static_cast<size_t>(k) * ns + c] : -1;
+            if (prev >= 0) {
+              const ContactLag& P = s_.lag[prev];
+              Vec3 w = p - P.p0 + P.c * (L.theta0 - P.theta0);
+              w -= w.dot(nrm) * nrm;
+              const double wn = w.norm();
+              if (wn <= p_.friction_eps) {
+                L.p0 = p - w;  // same tangential offset, as an anchor on the current tangent plane
+              } else {
+                L.p0 = p - (p_.friction_eps / wn) * w;  // slipped: anchor dragged to eps behind
+              }
+            }
           }
         }
       }
@@ -535,6 +552,8 @@ double Simulator::evaluate(const VecX& q, const Terms& t, bool grad, bool hess) 
     }
   }
   if (t.record) {
+    if (s_.lag_valid)
+      for (int k = 0; k < s_.nlag; ++k) lag_index_[static_cast<size_t>(s_.lag[k].sample) * ns + s_.lag[k].surface] = -1;
     max_force_rec_ = 0.0;
     for (int i = 0; i < m_.n; ++i) max_force_rec_ = std::max(max_force_rec_, (fn_node_[i] + ff_node_[i]).norm());
   }

@@ -167,6 +167,7 @@ class Simulator {
   double end_angle_w_ = 0, end_ref_ = 0;
   std::vector<ContactLag> lag_next_;
   int nlag_next_ = 0;
+  std::vector<int> lag_index_;  // (sample, surface) -> entry of the current lag, -1 if none
   std::vector<Vec3> fn_node_, ff_node_;
   double max_force_rec_ = 0, min_margin_rec_ = 0;
   std::vector<SimState> stack_;   // saved states for halving and rollback
