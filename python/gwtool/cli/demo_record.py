@@ -103,7 +103,8 @@ def list_demos(directory: Path = typer.Argument(..., help="Demonstration folder.
                       format_steps(row), ",".join(row.sources), ",".join(row.operators))
     console = Console()
     console.print(table)
-    console.print(f"{summary.transitions} transitions; {summary.aborted} aborted episodes kept apart in aborted/")
+    console.print(f"{summary.transitions} transitions; {summary.aborted} aborted episodes kept apart in aborted/ "
+                  "(paper: 40 human episodes, 3234 transitions, 82.1 ± 34.2 steps)", markup=False)
 
 
 def replay(

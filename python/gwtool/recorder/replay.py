@@ -42,7 +42,8 @@ def annotated_frames(episode: DemoEpisode, scale: int = 4) -> list[np.ndarray]:
         rgb = cv2.cvtColor(big, cv2.COLOR_GRAY2RGB)
         banner = np.zeros((_BANNER_PX, rgb.shape[1], 3), dtype=np.uint8)
         action = "reset" if t == 0 else ACTION_NAMES[int(episode.actions[t - 1])]
-        cv2.putText(banner, f"step {t}/{t_total}  {action}", (6, 16), cv2.FONT_HERSHEY_SIMPLEX, 0.45,
+        pressed = "" if t == 0 else f"  at {episode.key_times[t - 1]:.1f} s"
+        cv2.putText(banner, f"step {t}/{t_total}  {action}{pressed}", (6, 16), cv2.FONT_HERSHEY_SIMPLEX, 0.45,
                     (255, 255, 255), 1, cv2.LINE_AA)
         line2 = f"target {episode.target}"
         if t == t_total:
