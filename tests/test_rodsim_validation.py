@@ -335,8 +335,8 @@ def test_case6_capstan_holding(side, factor, holds):
     assert res.ok, f"capstan step failed and rolled back: {res}"
     moved = abs(sim.positions[-1, 1] - y0)
     print(f"case 6 holding at {factor} exp({side} mu_s pi): right end moved {moved:.5f} mm in 20 ms")
-    if holds:  # stick branch of the regularised friction: slip per step below the tolerance eps
-        assert moved < 20 * FRICTION_EPS_MM
+    if holds:  # static friction holds: less than one slip tolerance in total, no creep
+        assert moved < FRICTION_EPS_MM
     else:
         assert moved > 1.0
 
@@ -369,7 +369,7 @@ def test_case7_stick_threshold(factor):
     moved = sim.positions[:, 0].mean() - x0
     if factor <= 1.0:
         print(f"case 7 stick at {factor} mu_s m g: moved {moved:.6f} mm in 0.2 s")
-        assert abs(moved) < 200 * FRICTION_EPS_MM  # slip per step below the tolerance
+        assert abs(moved) < FRICTION_EPS_MM  # holds: less than one slip tolerance in 200 steps, no creep
     else:
         accel = (v2 - v1) * 1e-3 / 0.15
         expected = (total - mu_k * m * G_ACC) / m
