@@ -37,6 +37,7 @@ class ExpertConfig:
     stuck_progress_px: float = 1.0
     back_steps: int = 3
     max_back_steps: int = 25
+    max_trials: int = 150  # per episode; beyond it the expert falls back to the heading rule (bounds its cost)
 
 
 class _PathGeometry:
@@ -83,6 +84,7 @@ class ScriptedExpert:
         self._plan: deque[int] = deque()
         self._forward_progress: deque[float] = deque(maxlen=self.config.stuck_window + 1)
         self._backing = 0
+        self._episode_trials = 0
         self._last_action: int | None = None
 
     def _geometry(self) -> _PathGeometry:
@@ -118,21 +120,18 @@ class ScriptedExpert:
             return 1e5 + out
         return float(self.env.phantom.distance_to_goal_px(tip, spec.name))
 
-    def _best_rotation_count(self, g: _PathGeometry) -> int:
-        """Try k = 0..K rotation steps, each followed by a few advances, from a snapshot; the best k."""
+    def _trial(self, g: _PathGeometry, advance_mm: float, good: float, base: float) -> tuple[int, float]:
+        """Try k = 0..K rotation steps, each followed by a few commands of `advance_mm`, from a snapshot
+        (restored afterwards): the best k and its score. Stops early at a k that gains `good` px."""
         from gwtool.rodsim import Command
 
         env, cfg = self.env, self.config
         wire = env.wire
         start = wire.snapshot()
         drive = dataclasses.replace(env.drive)
-        fwd = Command(advance_mm=env.config.advance_mm, rotate_deg=0.0)
+        move = Command(advance_mm=advance_mm, rotate_deg=0.0)
         best_k, best = 0, np.inf
         self.trials += 1
-        here = env.to_px(wire.tip_position)
-        base = self._score(g, here)
-        # A candidate that makes this much progress toward the goal is taken without trying more.
-        good = cfg.accept_fraction * cfg.trial_forwards * env.config.advance_mm / env.mm_per_px
         try:
             for k in range(cfg.max_trial_rotations + 1):
                 if k:
@@ -144,16 +143,15 @@ class ScriptedExpert:
                 after_rot = wire.snapshot()
                 score = np.inf
                 for _ in range(cfg.trial_forwards):
-                    wire.step(fwd)
+                    wire.step(move)
                     if wire.flags.sim_error:
+                        score = np.inf
                         break
-                    tip = env.to_px(wire.tip_position)
-                    score = self._score(g, tip)
+                    score = self._score(g, env.to_px(wire.tip_position))
                     if score >= 1e5 or score <= -1e6:
                         break
                 if base < 1e5 and score < 1e5 and base - score >= good:
-                    best_k = k
-                    break
+                    return k, score
                 score += 0.5 * k  # prefer fewer rotations when they are as good
                 if score < best:
                     best_k, best = k, score
@@ -161,7 +159,28 @@ class ScriptedExpert:
             pass
         finally:
             wire.restore(start)
-        return best_k
+        return best_k, best
+
+    def _rotation_plan(self, g: _PathGeometry) -> list:
+        """Rotate k steps then advance, k chosen by trial. When no advance makes progress (a sharp side
+        branch, or every orientation runs into a terminal signal), try rotating then retracting, which
+        lets an angled tip hook into a branch behind it; if nothing helps, back off and try again."""
+        env, cfg = self.env, self.config
+        if self._episode_trials >= cfg.max_trials:
+            return [ROTATE if self._heading() @ self._desired(g) < cfg.align_cos else FORWARD]
+        self._episode_trials += 1
+        base = self._score(g, env.tip_px)
+        step_px = env.config.advance_mm / env.mm_per_px
+        good = cfg.accept_fraction * cfg.trial_forwards * step_px
+        k, score = self._trial(g, env.config.advance_mm, good, base)
+        if score < 1e5 and score < base - 0.5 * step_px:
+            return [ROTATE] * k + [FORWARD]
+        kb, score_b = self._trial(g, -env.config.advance_mm, 0.5 * good, base)
+        if score_b < 1e5 and score_b < min(base, score) - 0.5 * step_px:
+            return [ROTATE] * kb + [BACKWARD] * cfg.trial_forwards
+        if score < 1e5:
+            return [ROTATE] * k + [FORWARD]
+        return [BACKWARD] * cfg.back_steps + [_TRIAL]
 
     # -- policy ---------------------------------------------------------------------------------
     def act(self) -> int:
@@ -194,17 +213,19 @@ class ScriptedExpert:
         fp = self._forward_progress
         if len(fp) > cfg.stuck_window and fp[-1] - fp[0] < cfg.stuck_progress_px:
             return self._start_plan([BACKWARD] * cfg.back_steps + [_TRIAL])
-        desired = g.ahead(i, max(cfg.lookahead_px, 2.0 * g.radius[i])) - tip
-        n = np.linalg.norm(desired)
-        aligned = n < 1e-9 or float(self._heading() @ (desired / n)) >= cfg.align_cos
+        aligned = float(self._heading() @ self._desired(g)) >= cfg.align_cos
         near_terminal = len(spec.terminals_px) and np.min(np.linalg.norm(spec.terminals_px - tip, axis=1)) < cfg.danger_px
         if aligned and not near_terminal:
             return FORWARD
         return self._start_plan(self._rotation_plan(g))
 
-    def _rotation_plan(self, g: _PathGeometry) -> list[int]:
-        k = self._best_rotation_count(g)
-        return [ROTATE] * k + [FORWARD]
+    def _desired(self, g: _PathGeometry) -> np.ndarray:
+        """Unit direction from the tip to the path point a little ahead of its projection."""
+        tip = np.asarray(self.env.tip_px, dtype=np.float64)
+        i, _ = g.project(tip)
+        d = g.ahead(i, max(self.config.lookahead_px, 2.0 * g.radius[i])) - tip
+        n = np.linalg.norm(d)
+        return d / n if n > 1e-9 else self._heading()
 
     def _start_plan(self, actions: list[int]) -> int:
         self._plan.extend(actions[1:])
