@@ -91,3 +91,16 @@ def test_numbering_and_aborted_kept_apart(tmp_path):
     assert len(load_folder(tmp_path, include_aborted=True)) == 3
     with pytest.raises(GwtoolError, match="does not exist"):
         episode_paths(tmp_path / "nope")
+
+
+def test_atomic_files_follow_the_umask(tmp_path):
+    import os
+
+    from gwtool.fileio import atomic_write_text
+
+    old = os.umask(0o022)
+    try:
+        atomic_write_text(tmp_path / "a.txt", "x")
+    finally:
+        os.umask(old)
+    assert (tmp_path / "a.txt").stat().st_mode & 0o777 == 0o644
