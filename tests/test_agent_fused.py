@@ -7,7 +7,8 @@ import pytest
 import torch
 
 from gwtool.agent import AgentConfig, RainbowAgent, bf16_supported
-from gwtool.agent.fused import FusedStep, adam_soft_update_
+from gwtool.agent.fused import FusedStep, adam_soft_update_, squared_norms
+from gwtool.agent.noisy import NoisyLinear
 
 torch.set_num_threads(1)
 
@@ -29,7 +30,7 @@ def test_fused_step_matches_torch_adam_and_lerp(compiled):
         opt.step()
         with torch.no_grad():
             ref_target.lerp_(ref, 0.005)
-        step(p, grad, m, v, target, p16, t16, torch.tensor(scale), torch.tensor(1e-3 / (1 - 0.9**k)),
+        step(p, grad, torch.ones(64), torch.ones(48), m, v, target, p16, t16, torch.tensor(scale), torch.tensor(1e-3 / (1 - 0.9**k)),
              torch.tensor((1 - 0.999**k) ** 0.5), 0.005, 1e-2, 0.9, 0.999, 1e-8)
     torch.testing.assert_close(p, ref.detach(), atol=1e-6, rtol=1e-5)
     torch.testing.assert_close(m, opt.state[ref]["exp_avg"], atol=1e-7, rtol=1e-5)
@@ -40,14 +41,15 @@ def test_fused_step_matches_torch_adam_and_lerp(compiled):
 
 def test_eager_kernel_is_the_compiled_kernel():
     assert FusedStep(compile=False).compiled is False
-    args = [torch.ones(4), torch.ones(4, dtype=torch.bfloat16), torch.zeros(4), torch.zeros(4), torch.zeros(4),
-            torch.zeros(4, dtype=torch.bfloat16), torch.zeros(4, dtype=torch.bfloat16)]
+    # a sigma matrix: its gradient is the mu gradient (ones) times row (x) col = 2 * 0.5 = 1 here
+    args = [torch.ones(2, 2), torch.ones(2, 2, dtype=torch.bfloat16), torch.full((2,), 2.0), torch.full((2,), 0.5),
+            torch.zeros(2, 2), torch.zeros(2, 2), torch.zeros(2, 2),
+            torch.zeros(2, 2, dtype=torch.bfloat16), torch.zeros(2, 2, dtype=torch.bfloat16)]
     adam_soft_update_(*args, torch.tensor(1.0), torch.tensor(0.1), torch.tensor(1.0), 0.5, 0.0, 0.9, 0.999, 1e-8)
-    # first Adam step moves by step_size * g / (|g| + eps) = 0.1 * (1 - 0.1) / (sqrt(0.001)) ...
-    m, v = 0.1, 0.001
+    m, v = 0.1 * 1.0, 0.001 * 1.0  # first step: m = (1 - b1) g, v = (1 - b2) g^2 with g = 1
     expect = 1.0 - 0.1 * m / (v**0.5 / 1.0 + 1e-8)
-    torch.testing.assert_close(args[0], torch.full((4,), expect))
-    torch.testing.assert_close(args[4], torch.full((4,), 0.5 * expect))
+    torch.testing.assert_close(args[0], torch.full((2, 2), expect))
+    torch.testing.assert_close(args[6], torch.full((2, 2), 0.5 * expect))
 
 
 def _agent(fused: bool) -> RainbowAgent:
@@ -62,19 +64,49 @@ def _agent(fused: bool) -> RainbowAgent:
 
 @pytest.mark.skipif(not bf16_supported(), reason="CPU without bf16 support runs the float32 path")
 def test_agent_with_fused_step_follows_the_autocast_and_torch_adam_path():
+    """Same first batch, same forward; gradients agree to bf16 rounding; Adam moves each weight <= lr."""
     fast, plain = _agent(True), _agent(False)
     assert fast.fused is not None and plain.fused is None
-    for k in range(4):
+    a, b = fast.update(), plain.update()
+    assert a["loss"] == pytest.approx(b["loss"], rel=1e-6)
+    assert a["grad_norm"] == pytest.approx(b["grad_norm"], rel=1e-3)
+    lr = fast.config.lr
+    for (name, p), q in zip(fast.online.named_parameters(), plain.online.parameters()):
+        m_fast, m_plain = fast.optimizer.state[p]["exp_avg"], plain.optimizer.state[q]["exp_avg"]
+        scale = float(m_plain.abs().max()) + 1e-30
+        # bf16 rounding (2^-8) in the gradients; mu's gradient is the very same GEMM in both paths
+        assert float((m_fast - m_plain).abs().max()) / scale < (1e-6 if name.endswith("weight_mu") else 2e-2), name
+        # Adam's first step is lr * g / (|g| + eps): weights whose gradient is ~0 may step differently
+        assert float((p - q).abs().max()) <= 2.05 * lr, name
+        assert float(((p - q).abs() > 1e-6).float().mean()) < 0.03, name
+    for _ in range(3):  # and the two stay on the same learning trajectory
         a, b = fast.update(), plain.update()
-        assert a["loss"] == pytest.approx(b["loss"], rel=1e-4, abs=1e-5), k
-    for mine, ref in ((fast.online, plain.online), (fast.target, plain.target)):
-        for (name, p), q in zip(mine.named_parameters(), ref.parameters()):
-            torch.testing.assert_close(p, q, atol=2e-6, rtol=1e-4, msg=name)
-    state_fast = fast.optimizer.state[fast.online.adv_hidden.weight_mu]
-    state_plain = plain.optimizer.state[plain.online.adv_hidden.weight_mu]
-    assert float(state_fast["step"]) == float(state_plain["step"]) == 4
-    torch.testing.assert_close(state_fast["exp_avg"], state_plain["exp_avg"], atol=1e-8, rtol=1e-3)
+    assert a["loss"] == pytest.approx(b["loss"], rel=2e-2)
+    assert float(fast.optimizer.state[fast.online.adv_hidden.weight_mu]["step"]) == 4
     # the bf16 copies the forward reads are those of the current masters
     layer = fast.online.value_hidden
     assert torch.equal(layer.shadow[0], layer.weight_mu.detach().bfloat16())
     assert torch.equal(fast.target.adv_hidden.shadow[1], fast.target.adv_hidden.weight_sigma.detach().bfloat16())
+
+
+def test_sigma_gradient_is_the_mu_gradient_times_the_noise_outer_product():
+    """The identity the fused path relies on, and the sigma-free backward's other gradients, in float64."""
+    layer = NoisyLinear(30, 6, 0.5).double()
+    layer.reset_noise(torch.Generator().manual_seed(2))
+    x = torch.randn(5, 30, dtype=torch.float64, requires_grad=True)
+    upstream = torch.randn(5, 6, dtype=torch.float64)
+    (layer(x) * upstream).sum().backward()
+    ref = {n: p.grad.clone() for n, p in layer.named_parameters()}
+    ref_x = x.grad.clone()
+    outer = torch.outer(layer.eps_out, layer.eps_in)
+    torch.testing.assert_close(ref["weight_sigma"], ref["weight_mu"] * outer)
+    layer.zero_grad()
+    x.grad = None
+    layer.shadow = (layer.weight_mu.detach().clone().requires_grad_(), layer.weight_sigma.detach().clone())
+    (layer(x) * upstream).sum().backward()
+    torch.testing.assert_close(layer.shadow[0].grad, ref["weight_mu"])
+    torch.testing.assert_close(x.grad, ref_x)
+    torch.testing.assert_close(layer.bias_mu.grad, ref["bias_mu"])
+    torch.testing.assert_close(layer.bias_sigma.grad, ref["bias_sigma"])
+    norms = squared_norms(ref["weight_mu"].float(), layer.eps_out.float(), layer.eps_in.float())
+    torch.testing.assert_close(norms, torch.stack([ref["weight_mu"].square().sum(), ref["weight_sigma"].square().sum()]).float())

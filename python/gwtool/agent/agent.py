@@ -92,9 +92,10 @@ class RainbowAgent:
         for online, target in self._wide:
             for layer, grad in ((online, True), (target, False)):
                 layer.shadow = None
-                if self.fused is not None:
-                    layer.shadow = tuple(
-                        w.detach().to(torch.bfloat16).requires_grad_(grad) for w in (layer.weight_mu, layer.weight_sigma)
+                if self.fused is not None:  # only the online mu copy takes gradients (sigma's follow from it)
+                    layer.shadow = (
+                        layer.weight_mu.detach().to(torch.bfloat16).requires_grad_(grad),
+                        layer.weight_sigma.detach().to(torch.bfloat16),
                     )
 
     def _make_optimizer(self) -> torch.optim.Optimizer:
@@ -238,10 +239,10 @@ class RainbowAgent:
         pass with the same arithmetic, keeping their moments in the torch optimiser's state.
         """
         c = self.config
-        shadows = [s for online, _ in self._wide for s in online.shadow]
         small = [p.grad for p in self.online.parameters() if p.grad is not None]
-        squares = [self.fused.squared_norm(s.grad) for s in shadows] + [n.square() for n in torch._foreach_norm(small)]
-        total = float(torch.stack(squares).sum().sqrt())
+        squares = [self.fused.squared_norms(o.shadow[0].grad, o.eps_out, o.eps_in) for o, _ in self._wide]
+        squares += [n.square() for n in torch._foreach_norm(small)]
+        total = float(torch.cat([q.reshape(-1) for q in squares]).sum().sqrt())
         scale = c.grad_clip / (total + 1e-6) if total > c.grad_clip else 1.0
         if scale < 1.0:
             torch._foreach_mul_(small, scale)
@@ -251,7 +252,11 @@ class RainbowAgent:
         beta1, beta2 = group["betas"]
         scale_t = torch.tensor(scale)
         for online, target in self._wide:
-            for name, shadow, t_shadow in zip(("weight_mu", "weight_sigma"), online.shadow, target.shadow):
+            grad_mu = online.shadow[0].grad
+            ones_out, ones_in = torch.ones_like(online.eps_out), torch.ones_like(online.eps_in)
+            for i, (name, row, col) in enumerate(
+                (("weight_mu", ones_out, ones_in), ("weight_sigma", online.eps_out, online.eps_in))
+            ):
                 p, t = getattr(online, name), getattr(target, name)
                 state = self.optimizer.state[p]
                 if not state:  # torch.optim.Adam's lazy state layout (fused: float32 step tensor)
@@ -263,10 +268,11 @@ class RainbowAgent:
                 step_size = torch.tensor(group["lr"] / (1.0 - beta1**step))
                 bc2_sqrt = torch.tensor((1.0 - beta2**step) ** 0.5)
                 self.fused(
-                    p.data, shadow.grad, state["exp_avg"], state["exp_avg_sq"], t.data, shadow.data, t_shadow.data,
+                    p.data, grad_mu, row, col, state["exp_avg"], state["exp_avg_sq"], t.data,
+                    online.shadow[i].data, target.shadow[i].data,
                     scale_t, step_size, bc2_sqrt, c.tau, group["weight_decay"], beta1, beta2, group["eps"],
                 )
-                shadow.grad = None
+            online.shadow[0].grad = None
         return total
 
     def noise_scales(self) -> dict[str, float]:

@@ -4,6 +4,7 @@ Per update the learner must, for each of these 1.6M-element matrices: apply Adam
 (exactly torch.optim.Adam's arithmetic, clipped gradient), blend the target net by tau, and refresh the
 bf16 copies the next forward passes read. Eagerly that is about ten passes over memory; compiled with
 torch.compile (inductor) it is one loop reading p, g, m, v, t and writing p, m, v, t and both bf16 copies.
+The sigma matrices' gradients are never stored: they are the mu gradient times the noise outer product.
 The Adam moments live in the torch optimiser's own state, so checkpoints are plain torch Adam state.
 """
 
@@ -20,6 +21,8 @@ log = logging.getLogger(__name__)
 def adam_soft_update_(
     param: torch.Tensor,
     grad: torch.Tensor,
+    row: torch.Tensor,
+    col: torch.Tensor,
     exp_avg: torch.Tensor,
     exp_avg_sq: torch.Tensor,
     target: torch.Tensor,
@@ -34,9 +37,13 @@ def adam_soft_update_(
     beta2: float,
     eps: float,
 ) -> None:
-    """In place: g = grad*scale + wd*p; m, v Adam moments; p -= step_size * m / (sqrt(v)/sqrt(bc2) + eps);
-    target += tau (p - target); bf16 copies of p and target."""
-    g = grad.float() * grad_scale + weight_decay * param
+    """In place: g = grad * (row outer col) * scale + wd p; Adam moments m, v;
+    p -= step_size m / (sqrt(v) / sqrt(bc2) + eps); target += tau (p - target); bf16 copies of p and target.
+
+    row/col are ones for a mu matrix and (eps_out, eps_in) for a sigma matrix, whose gradient is the mu
+    gradient times the noise outer product.
+    """
+    g = grad.float() * (row.unsqueeze(1) * col.unsqueeze(0)) * grad_scale + weight_decay * param
     m = exp_avg * beta1 + g * (1.0 - beta1)
     v = exp_avg_sq * beta2 + g * g * (1.0 - beta2)
     p = param - step_size * m / (v.sqrt() / bias_correction2_sqrt + eps)
@@ -49,9 +56,10 @@ def adam_soft_update_(
     target_bf16.copy_(t)
 
 
-def squared_norm(grad: torch.Tensor) -> torch.Tensor:
-    """Sum of squares of a (bf16) gradient accumulated in float32, without a float32 copy of it."""
-    return grad.float().square().sum()
+def squared_norms(grad_mu: torch.Tensor, eps_out: torch.Tensor, eps_in: torch.Tensor) -> torch.Tensor:
+    """(|dL/dmu|^2, |dL/dsigma|^2) of one noisy layer from its bf16 mu gradient, in one float32 pass."""
+    g2 = grad_mu.float().square()
+    return torch.stack([g2.sum(), (g2 * (eps_out.square().unsqueeze(1) * eps_in.square().unsqueeze(0))).sum()])
 
 
 class FusedStep:
@@ -59,20 +67,20 @@ class FusedStep:
 
     def __init__(self, compile: bool = True) -> None:
         self._fn: Callable | None = torch.compile(adam_soft_update_, dynamic=False, fullgraph=True) if compile else None
-        self._norm: Callable | None = torch.compile(squared_norm, dynamic=False, fullgraph=True) if compile else None
+        self._norm: Callable | None = torch.compile(squared_norms, dynamic=False, fullgraph=True) if compile else None
 
     @property
     def compiled(self) -> bool:
         return self._fn is not None
 
-    def squared_norm(self, grad: torch.Tensor) -> torch.Tensor:
+    def squared_norms(self, grad_mu: torch.Tensor, eps_out: torch.Tensor, eps_in: torch.Tensor) -> torch.Tensor:
         if self._norm is not None:
             try:
-                return self._norm(grad)
+                return self._norm(grad_mu, eps_out, eps_in)
             except Exception as exc:
                 log.warning("torch.compile failed (%s); using the eager gradient norm", exc.__class__.__name__)
                 self._norm = None
-        return torch.linalg.vector_norm(grad, dtype=torch.float32).square()
+        return squared_norms(grad_mu, eps_out, eps_in)
 
     def __call__(self, *args) -> None:
         if self._fn is not None:

@@ -19,6 +19,29 @@ def _scaled_noise(size: int, generator: torch.Generator | None, device: torch.de
     return x.sign() * x.abs().sqrt()
 
 
+class _SigmaFreeNoisyLinear(torch.autograd.Function):
+    """The factored noisy forward whose backward skips the sigma-weight GEMM.
+
+    With shared noise, dL/dsigma_w = eps_out (outer) eps_in * dL/dmu_w exactly, so only dL/dmu_w is
+    computed here; the fused optimiser step forms the sigma gradient from it on the fly.
+    """
+
+    @staticmethod
+    def forward(ctx, x, w_mu, w_sigma, b_mu, b_sigma, eps_in, eps_out):
+        ctx.save_for_backward(x, w_mu, w_sigma, eps_in, eps_out)
+        y = nn.functional.linear(x, w_mu, b_mu)
+        noise = nn.functional.linear(x * eps_in.to(x.dtype), w_sigma)
+        return y + noise * eps_out.to(noise.dtype) + b_sigma * eps_out
+
+    @staticmethod
+    def backward(ctx, grad):
+        x, w_mu, w_sigma, eps_in, eps_out = ctx.saved_tensors
+        g = grad.to(x.dtype)
+        grad_x = g @ w_mu + ((g * eps_out.to(g.dtype)) @ w_sigma) * eps_in.to(g.dtype)
+        grad_mu = g.t() @ x
+        return grad_x, grad_mu, None, g.sum(0).float(), (grad * eps_out).sum(0), None, None
+
+
 class NoisyLinear(nn.Module):
     """Linear layer y = (mu_w + sigma_w * eps_w) x + mu_b + sigma_b * eps_b with factored noise.
 
@@ -38,7 +61,8 @@ class NoisyLinear(nn.Module):
         self.register_buffer("eps_in", torch.zeros(in_features))
         self.register_buffer("eps_out", torch.zeros(out_features))
         # optional bf16 copies (mu, sigma) of the weights that forward uses instead of the float32 masters;
-        # kept in step with the masters by the agent's fused optimiser step
+        # kept in step with the masters by the agent's fused optimiser step. When the mu copy requires grad,
+        # the backward yields dL/dmu only (see _SigmaFreeNoisyLinear).
         self.shadow: tuple[torch.Tensor, torch.Tensor] | None = None
         self.reset_parameters()
 
@@ -59,6 +83,8 @@ class NoisyLinear(nn.Module):
 
     def forward(self, x: torch.Tensor, noisy: bool = True) -> torch.Tensor:
         w_mu, w_sigma = (self.weight_mu, self.weight_sigma) if self.shadow is None else self.shadow
+        if noisy and self.shadow is not None and w_mu.requires_grad and torch.is_grad_enabled():
+            return _SigmaFreeNoisyLinear.apply(x, w_mu, w_sigma, self.bias_mu, self.bias_sigma, self.eps_in, self.eps_out)
         y = nn.functional.linear(x, w_mu, self.bias_mu)
         if not noisy:
             return y
