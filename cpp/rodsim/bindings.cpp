@@ -170,6 +170,7 @@ PYBIND11_MODULE(_rodsim, m) {
       })
       .def("clamp", &Simulator::clamp, py::arg("nodes"), py::arg("twist_edges"))
       .def("release_all", &Simulator::release_all)
+      .def("fix_coordinate", &Simulator::fix_coordinate)
       .def("set_prescribed_positions",
            [](Simulator& s, const std::vector<int>& nodes, const RowMat3& x) { s.set_prescribed_positions(nodes, to_points(x)); })
       .def("set_prescribed_twist", &Simulator::set_prescribed_twist)

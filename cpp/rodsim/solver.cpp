@@ -158,6 +158,17 @@ void Simulator::clamp(const std::vector<int>& nodes, const std::vector<int>& twi
     if (presc_[i]) presc_list_.push_back(i);
 }
 
+void Simulator::fix_coordinate(int axis) {
+  check_field(axis >= 0 && axis < 3, "axis: must be 0, 1 or 2");
+  for (int i = 0; i < m_.n; ++i) {
+    presc_[m_.xdof(i) + axis] = 1;
+    s_.target[m_.xdof(i) + axis] = s_.q[m_.xdof(i) + axis];
+  }
+  presc_list_.clear();
+  for (int i = 0; i < m_.ndof; ++i)
+    if (presc_[i]) presc_list_.push_back(i);
+}
+
 void Simulator::release_all() {
   std::fill(presc_.begin(), presc_.end(), 0);
   presc_list_.clear();
@@ -410,8 +421,11 @@ double Simulator::evaluate(const VecX& q, const Terms& t, bool grad, bool hess) 
       }
       if (hess) {
         const Vec3 pvec = ca * u1 + cb * u2;
-        const Mat3 He = -Mz * ((u2 * u1.transpose() - u1 * u2.transpose()) / rho2 -
-                                        2.0 * (w * pvec.transpose()) / rho2);
+        Mat3 He = -Mz * ((u2 * u1.transpose() - u1 * u2.transpose()) / rho2 - 2.0 * (w * pvec.transpose()) / rho2);
+        // -M d2phi has eigenvalues +-M/rho^2; its negative half made the total Hessian
+        // indefinite past ~130 degrees of bending, so only the positive half is kept.
+        Eigen::SelfAdjointEigenSolver<Mat3> eig(0.5 * (He + He.transpose()));
+        He = eig.eigenvectors() * eig.eigenvalues().cwiseMax(0.0).asDiagonal() * eig.eigenvectors().transpose();
         std::array<int, 6> ix;
         Mat6 H6;
         H6 << He, -He, -He, He;

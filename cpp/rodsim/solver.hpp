@@ -86,6 +86,7 @@ class Simulator {
   Environment& environment() { return env_; }
   void environment_changed();                   // call after editing the environment
   void clamp(const std::vector<int>& nodes, const std::vector<int>& twist_edges);
+  void fix_coordinate(int axis);               // hold one coordinate of every node (planar problems)
   void release_all();
   void set_prescribed_positions(const std::vector<int>& nodes, const std::vector<Vec3>& x);
   void set_prescribed_twist(const std::vector<int>& edges, const std::vector<double>& theta);

@@ -244,6 +244,11 @@ class Simulator:
         """Prescribe node positions and edge twists at their current values (move them with set_prescribed_*)."""
         self._core.clamp([int(i) for i in nodes], [int(j) for j in twist_edges])
 
+    def constrain_to_plane(self, axis: int = 2) -> None:
+        """Hold coordinate `axis` of every node at its current value (a planar problem: a dead end
+        moment on a free 3D rod buckles out of plane once the tip turns past ~130 degrees)."""
+        self._core.fix_coordinate(int(axis))
+
     def release(self) -> None:
         self._core.release_all()
 
