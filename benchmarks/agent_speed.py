@@ -148,7 +148,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--rounds", type=int, default=5)
-    ap.add_argument("--updates", type=int, default=15)
+    ap.add_argument("--updates", type=int, default=12)
     args = ap.parse_args()
     torch.set_num_threads(args.threads)
     torch.manual_seed(0)
@@ -180,9 +180,11 @@ def main() -> None:
         print(f"{name:58s} {med:6.2f} updates/s {1000 / med:7.1f} ms/update | {cpu:6.2f} per CPU-s "
               f"(rounds: {', '.join(f'{r:.1f}' for r in rs)})")
     ours, ref = statistics.median(rates[OURS]), statistics.median(rates["plain reference"])
-    cpu_speedup = statistics.median(cpu_rates[OURS]) / statistics.median(cpu_rates["plain reference"])
+    # the speedup is the median of per-round ratios: each round times both back to back under similar load
+    speedup = statistics.median(o / r for o, r in zip(rates[OURS], rates["plain reference"]))
+    cpu_speedup = statistics.median(o / r for o, r in zip(cpu_rates[OURS], cpu_rates["plain reference"]))
     print(f"cpu_time_speedup={cpu_speedup:.2f} load_average_end={os.getloadavg()[0]:.2f}")
-    print(f"speedup={ours / ref:.2f} updates_per_s={ours:.2f} reference_updates_per_s={ref:.2f}")
+    print(f"speedup={speedup:.2f} updates_per_s={ours:.2f} reference_updates_per_s={ref:.2f}")
 
 
 if __name__ == "__main__":
