@@ -13,33 +13,34 @@ using Mat6 = Eigen::Matrix<double, 6, 6>;
 using Vec11 = Eigen::Matrix<double, 11, 1>;
 using Mat11 = Eigen::Matrix<double, 11, 11>;
 
-// Stretching of one edge: E = 1/2 (EA / l0) (|e| - l0)^2 on dofs x_a, x_b.
+// Stretching of one edge: E = EA (|e| - l0 - l0 ln(|e| / l0)), i.e. an axial force
+// N = EA (1 - l0 / |e|) so an end force F gives delta = F L / (EA - F) (physics.md case 8); for
+// small strain e it is EA l0 e^2 / 2 as in Bergou et al., and it diverges as an edge collapses.
 inline double stretch_energy(const Vec3& xa, const Vec3& xb, double EA, double l0, Vec6* g, Mat6* H) {
   const Vec3 e = xb - xa;
   const double len = e.norm();
-  const double k = EA / l0;
-  const double strain = len - l0;
+  const double ratio = len / l0;
   if (g || H) {
     const Vec3 t = e / len;
-    const Vec3 ge = k * strain * t;
+    const double N = EA * (1.0 - l0 / len);
     if (g) {
-      g->segment<3>(0) = -ge;
-      g->segment<3>(3) = ge;
+      g->segment<3>(0) = -N * t;
+      g->segment<3>(3) = N * t;
     }
     if (H) {
-      // Exact: k [t t^T + (1 - l0/|e|)(I - t t^T)]. Under compression the transverse term is
-      // negative and (for the ~1e-4 strains a moved boundary imposes on a first iterate) larger
-      // than the bending stiffness, making the Hessian indefinite; it is clamped at zero there,
-      // which keeps Newton's direction a descent direction without a regularising shift.
+      // Exact: EA l0/|e|^2 t t^T + N/|e| (I - t t^T). Under compression (N < 0) the transverse
+      // term is negative and, for the strains a moved boundary imposes on a first iterate, larger
+      // than the bending stiffness; it is clamped at zero there so Newton's direction stays a
+      // descent direction without a regularising shift.
       const Mat3 tt = t * t.transpose();
-      const Mat3 He = k * (tt + std::max(0.0, 1.0 - l0 / len) * (Mat3::Identity() - tt));
+      const Mat3 He = (EA * l0 / (len * len)) * tt + (std::max(0.0, N) / len) * (Mat3::Identity() - tt);
       H->block<3, 3>(0, 0) = He;
       H->block<3, 3>(3, 3) = He;
       H->block<3, 3>(0, 3) = -He;
       H->block<3, 3>(3, 0) = -He;
     }
   }
-  return 0.5 * k * strain * strain;
+  return EA * (len - l0 - l0 * std::log(ratio));
 }
 
 // Geometry shared by the bending and twisting terms of one interior vertex.
