@@ -283,11 +283,18 @@ class PrioritizedReplay:
 
     # ----------------------------------------------------------------- sampling
     def stacks(self, slots: np.ndarray) -> np.ndarray:
-        """Frame stacks (len, stack, H, W) ending at `slots`, newest last; the first frame repeats at episode start."""
+        """Frame stacks (len, stack, H, W) ending at `slots`, newest last; the first frame repeats at episode start.
+
+        The result is a (len, stack, H, W) view of channels-last memory (len, H, W, stack): written that way
+        by the gather itself, so the network's channels_last input needs no separate transpose.
+        """
         chain = [np.asarray(slots, dtype=np.int64)]
         for _ in range(self.stack - 1):
             chain.append(self.prev[chain[-1]])
-        return self.frames[np.stack(chain[::-1], axis=1)]
+        out = np.empty((len(chain[0]), *self.frame_shape, self.stack), dtype=np.uint8)
+        for c, idx in enumerate(chain[::-1]):
+            out[..., c] = self.frames[idx]
+        return out.transpose(0, 3, 1, 2)
 
     def n_step_targets(self, slots: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """(returns, horizon k, terminated-within, slot of the state after k steps), never across an episode end."""
