@@ -349,7 +349,7 @@ def test_resumed_run_reproduces_the_uninterrupted_one(tmp_path):
 
 @pytest.mark.slow
 def test_cli_ctrl_c_saves_exits_130_and_resumes(tmp_path):
-    """A real SIGINT to `gwtool train` in a subprocess: checkpoint + model.pt, exit 130; --resume finishes."""
+    """A real SIGINT to `gwtool train` in a subprocess: checkpoint + model.pt, exit 130; resuming finishes."""
     import subprocess
     import sys
     import time
@@ -371,7 +371,6 @@ def test_cli_ctrl_c_saves_exits_130_and_resumes(tmp_path):
     assert "interrupted" in output
     done = len(rows(out / "episodes.csv"))
     assert (out / "model.pt").is_file() and done >= 1
-    res = subprocess.run(cmd[:4] + ["--out", str(out), "--resume", "--episodes", str(done + 2), "--no-progress"],
-                         env=env, capture_output=True, text=True, timeout=120)
-    assert res.returncode == 0, res.stdout + res.stderr
+    final = train(None, out, resume=True, episodes=done + 2, progress=False)  # resume in-process: one startup less
+    assert not final.interrupted and final.counters.episode == done + 2
     assert [int(r["episode"]) for r in rows(out / "episodes.csv")] == list(range(1, done + 3))
