@@ -173,9 +173,10 @@ def test_case2_large_deflection_self_weight(beta, table_defl):
 
 
 # ---------------------------------------------------------------- case 3
-def bend_by_end_moment(n: int, moment_nm: float, ramp: int = 2 * RAMP) -> np.ndarray:
+def bend_by_end_moment(n: int, moment_nm: float, ramp: int = 10) -> np.ndarray:
     """Positions of the clamped rod after an end moment about +z, applied in `ramp` static increments."""
     sim, _ = cantilever(n)
+    sim.constrain_to_plane(axis=2)  # the planar problem (a dead moment buckles a 3D rod out of plane)
     sim.set_end_moment(moment_nm, (0.0, 0.0, 1.0))
     equilibrium(sim, ramp)
     return sim.positions
