@@ -142,6 +142,7 @@ class GuidewireEnv(gym.Env):
         self._seeded = False
         self.sim_errors = 0
         self._discs_key: tuple | None = None
+        self._distance_maps: dict[str, np.ndarray] = {}
         self.task = TaskTracker(self.specs[self.target_names[0]], cfg)
         self._frames: deque[np.ndarray] = deque(maxlen=cfg.frame_stack)
         self._steps = 0
@@ -248,8 +249,23 @@ class GuidewireEnv(gym.Env):
         }
 
     def path_distance_px(self) -> float:
-        """Path distance from the tip to the goal along the centreline (phantom's measure)."""
-        return float(self.phantom.distance_to_goal_px(self._tip_px, self.task_spec.name))
+        """Path distance from the tip to the goal along the centreline (the phantom's measure).
+
+        Looked up at the tip's pixel in a per-target map of every lumen pixel, computed once with the
+        phantom's own (vectorised) query; a tip outside the lumen mask is queried directly.
+        """
+        name = self.task_spec.name
+        m = self._distance_maps.get(name)
+        if m is None:
+            mask = np.asarray(self.phantom.mask, dtype=bool)
+            m = np.full(mask.shape, np.nan, dtype=np.float64)
+            ys, xs = np.nonzero(mask)
+            m[ys, xs] = self.phantom.distance_to_goal_px(np.stack([xs, ys], axis=1).astype(np.float64), name)
+            m = self._distance_maps[name] = m
+        x, y = int(round(self._tip_px[0])), int(round(self._tip_px[1]))
+        if 0 <= y < m.shape[0] and 0 <= x < m.shape[1] and not math.isnan(m[y, x]):
+            return float(m[y, x])
+        return float(self.phantom.distance_to_goal_px(self._tip_px, name))
 
     # -- gymnasium API ------------------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
