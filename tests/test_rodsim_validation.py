@@ -20,7 +20,7 @@ E, NU, RHO, G_ACC = 50e9, 0.33, 6450.0, 9.81
 R_WIRE = 0.445e-3  # physics.md's 0.89 mm wire: EI = 1.540e-3, GJ = 1.158e-3 N m^2
 L_CANT = 0.2
 GHOST = 0.01  # ghost edge behind the clamp, as a fraction of the element length
-FRICTION_EPS_MM = 1e-3  # physics.md's slip tolerance, 1e-6 m per step (SimParams default)
+FRICTION_EPS_MM = 1e-3  # physics.md's slip tolerance, 1e-6 m (SimParams.friction_eps_mm default)
 RAMP = 20  # static load increments for large deformations (Newton from the straight rod needs continuation)
 
 
