@@ -374,3 +374,28 @@ def test_cli_ctrl_c_saves_exits_130_and_resumes(tmp_path):
     final = train(None, out, resume=True, episodes=done + 2, progress=False)  # resume in-process: one startup less
     assert not final.interrupted and final.counters.episode == done + 2
     assert [int(r["episode"]) for r in rows(out / "episodes.csv")] == list(range(1, done + 3))
+
+
+def test_policy_fill_and_transfer_with_head_reset(tmp_path):
+    """M2-style fill by the transferred policy only; D2-style --reset-head re-initialises just the final layers."""
+    from gwtool.agent import read_checkpoint
+    from gwtool.train.envs import OBS_SHAPE
+
+    init = _fresh_model(tmp_path, TOY)
+    source = read_checkpoint(init)["online"]
+    cfg = tiny(init=str(init), fill_method="policy", episodes=1)
+    trainer = Trainer(cfg, RunFolder(tmp_path / "m2"), progress=False)
+    online = trainer.agent.online.state_dict()
+    assert all(torch.equal(online[k], source[k]) for k in source)  # transfer: identical networks
+    RunFolder(tmp_path / "m2").start_new(cfg)
+    c = trainer.run().counters
+    assert (c.fill_policy_steps, c.fill_wra_steps) == (60, 0)
+
+    reset = Trainer(tiny(init=str(init), reset_head=True, episodes=1), RunFolder(tmp_path / "d2"), progress=False)
+    online = reset.agent.online.state_dict()
+    heads = [k for k in source if k.startswith(("value_out.", "adv_out.")) and k.endswith("_mu")]
+    bodies = [k for k in source if k.startswith(("features.", "value_hidden.", "adv_hidden.")) and "eps" not in k]
+    assert heads and bodies
+    assert all(not torch.equal(online[k], source[k]) for k in heads)
+    assert all(torch.equal(online[k], source[k]) for k in bodies)
+    assert reset.agent.online(torch.zeros((1, *OBS_SHAPE), dtype=torch.uint8)).shape == (1, 3, 51)
