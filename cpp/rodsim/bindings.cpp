@@ -190,6 +190,17 @@ PYBIND11_MODULE(_rodsim, m) {
            py::arg("duration"), py::call_guard<py::gil_scoped_release>())
       .def("snapshot", [](const Simulator& s) { return s.state(); })
       .def("restore", &Simulator::restore)
+      .def("total_energy", [](Simulator& s, const Eigen::VectorXd& q) { return s.total_energy(q, nullptr, nullptr); })
+      .def("total_gradient", [](Simulator& s, const Eigen::VectorXd& q) {
+        Eigen::VectorXd g;
+        s.total_energy(q, &g, nullptr);
+        return g;
+      })
+      .def("total_hessian", [](Simulator& s, const Eigen::VectorXd& q) {
+        Eigen::MatrixXd H;
+        s.total_energy(q, nullptr, &H);
+        return H;
+      })
       .def("elastic_energy", &Simulator::elastic_energy)
       .def("elastic_gradient", &Simulator::elastic_gradient)
       .def("elastic_hessian", &Simulator::elastic_hessian)

@@ -893,6 +893,26 @@ double Simulator::infeasible_margin() const {
   return m;
 }
 
+double Simulator::total_energy(const VecX& q, VecX* grad, Eigen::MatrixXd* hess) {
+  // Static potential (elastic + external + contact + lagged friction) at q, frames from the state.
+  check_field(q.size() == m_.ndof, "q: wrong size");
+  Terms t;
+  reset_reference();
+  qn_ = s_.q;
+  const double E = evaluate(q, t, grad != nullptr, hess != nullptr);
+  if (grad) *grad = g_;
+  if (hess) {
+    if (!m_.banded()) {
+      *hess = dense_;
+    } else {
+      *hess = Eigen::MatrixXd::Zero(m_.ndof, m_.ndof);
+      for (int i = 0; i < m_.ndof; ++i)
+        for (int j = std::max(0, i - band_.half_bandwidth()); j <= i; ++j) (*hess)(i, j) = (*hess)(j, i) = band_.at(i, j);
+    }
+  }
+  return E;
+}
+
 double Simulator::elastic_energy(const VecX& q) {
   check_field(q.size() == m_.ndof, "q: wrong size");
   Terms t;

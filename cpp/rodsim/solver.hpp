@@ -109,6 +109,7 @@ class Simulator {
   std::vector<Vec3> positions() const;
   std::vector<double> twist() const;
   double infeasible_margin() const;             // min over samples and surfaces of (sdf - r) [m]
+  double total_energy(const VecX& q, VecX* grad, Eigen::MatrixXd* hess);
   double elastic_energy(const VecX& q);
   VecX elastic_gradient(const VecX& q);
   Eigen::MatrixXd elastic_hessian(const VecX& q);

@@ -20,8 +20,11 @@ class Lumen2D:
     mask: np.ndarray
     mm_per_px: float
     depth_mm: float
-    smooth_px: float = 0.7
+    smooth_mm: float = 0.08  # Gaussian smoothing of the field (removes the pixel staircase)
+    grid_mm: float = 0.05  # the simulator samples the field on a grid at least this coarse
     sdf_mm: np.ndarray = field(init=False, repr=False)
+    core_sdf_mm: np.ndarray = field(init=False, repr=False)
+    core_spacing_mm: float = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         m = np.asarray(self.mask)
@@ -41,9 +44,15 @@ class Lumen2D:
         inside = ndimage.distance_transform_edt(m) - 0.5
         outside = ndimage.distance_transform_edt(~m) - 0.5
         sdf = np.where(m, inside, -outside)
-        if self.smooth_px > 0:
-            sdf = ndimage.gaussian_filter(sdf, self.smooth_px, mode="nearest")
+        if self.smooth_mm > 0:
+            # Staircase bumps of a pixel mask give the wall a curvature of order 1/pixel, which the
+            # contact Hessian feels; smoothing over ~0.1 mm removes them (walls move < 0.01 mm).
+            sdf = ndimage.gaussian_filter(sdf, self.smooth_mm / self.mm_per_px, mode="nearest")
         self.sdf_mm = np.ascontiguousarray(sdf * self.mm_per_px, dtype=np.float64)
+        step = max(1, int(self.grid_mm / self.mm_per_px + 1e-9))
+        # A coarser copy for the simulator (cache-friendly; the cubic B-spline keeps straight walls exact).
+        self.core_sdf_mm = np.ascontiguousarray(self.sdf_mm[::step, ::step])
+        self.core_spacing_mm = self.mm_per_px * step
 
     @property
     def max_half_width_mm(self) -> float:

@@ -293,7 +293,7 @@ class Simulator:
 
         self._core.clear_lumen()
         if isinstance(lumen, Lumen2D):
-            self._core.set_lumen2d(lumen.sdf_mm * MM, lumen.mm_per_px * MM, lumen.depth_mm * MM)
+            self._core.set_lumen2d(lumen.core_sdf_mm * MM, lumen.core_spacing_mm * MM, lumen.depth_mm * MM)
         elif isinstance(lumen, TubeTree):
             self._core.set_tube_lumen(lumen.segments_si())
         elif lumen is not None:
