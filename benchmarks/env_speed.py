@@ -34,24 +34,26 @@ def one_env(steps: int, seed: int) -> tuple[float, float, dict[str, int], float]
     actions = rng.choice(3, size=steps, p=WRA)
     env.reset(seed=seed)
     endings: dict[str, int] = {}
-    physics_s = 0.0
+    physics_cpu = 0.0
     step = env.wire.step
     def timed(command):
-        nonlocal physics_s
-        t = time.perf_counter()
+        # CPU time of this process: robust to other processes sharing the cores.
+        nonlocal physics_cpu
+        t = time.process_time()
         step(command)
-        physics_s += time.perf_counter() - t
+        physics_cpu += time.process_time() - t
     env.wire.step = timed  # measure the physics share inside env.step
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     for a in actions:
         _, _, term, trunc, info = env.step(int(a))
         if term or trunc:
             endings[info["terminal_reason"]] = endings.get(info["terminal_reason"], 0) + 1
             env.reset()
     total = time.perf_counter() - t0
+    cpu = time.process_time() - c0
     del env.wire.step
     env_rate = steps / total
-    overhead_us = (total - physics_s) / steps * 1e6
+    overhead_us = (cpu - physics_cpu) / steps * 1e6
     # The same kind of command stream on the bare wire (no rendering, no task), from the start state.
     env.reset(seed=seed)
     wire = env.wire
@@ -100,7 +102,7 @@ def main() -> None:
     rate1, wire_rate, endings, overhead_us = one_env(args.steps, args.seed)
     ends = ", ".join(f"{k} {v}" for k, v in sorted(endings.items())) or "none"
     print(f"one env, one core: {rate1:,.0f} steps/s over {args.steps} steps, rendering on (episode endings: {ends})")
-    print(f"env's own work (rendering, task, info, reset): {overhead_us:.0f} us/step -> at most {1e6 / overhead_us:,.0f} steps/s")
+    print(f"env's own work (rendering, task, info, reset; CPU time): {overhead_us:.0f} us/step -> at most {1e6 / overhead_us:,.0f} steps/s")
     print(f"bare rodsim wire, same command mix: {wire_rate:,.0f} commands/s; env/wire ratio {rate1 / wire_rate:.2f}")
     print(f"2 AsyncVectorEnv envs: {rate2:,.0f} steps/s total ({rate2 / rate1:.2f}x one env; {os.cpu_count()} cores)")
     print(f"target >= 2000 steps/s on one env: {'met' if rate1 >= 2000 else 'NOT met'}"
