@@ -25,6 +25,7 @@ from gwtool.demo.format import episode_paths, load_episode
 from gwtool.errors import GwtoolError
 from gwtool.recorder.server import RecorderServer, check_port, is_loopback
 from gwtool.recorder.session import RecordingSession
+from conftest import subprocess_env
 
 TARGETS = ["prox-main", "prox-side"]
 MAX_STEPS = 5
@@ -178,7 +179,7 @@ def test_cli_record_end_to_end(tmp_path):
     out = tmp_path / "demos"
     cmd = [sys.executable, "-m", "gwtool", "demo", "record", "--phantom", "lad2d", "--targets", "prox-side",
            "--episodes", "1", "-o", str(out), "--port", "0", "--operator", "cli-op", "--seed", "4", "--max-steps", "3"]
-    env = {**os.environ, "PYTHONPATH": str(ROOT / "python"), "COLUMNS": "200"}
+    env = subprocess_env(COLUMNS="200")
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env, cwd=tmp_path)
     try:
         lines = []
@@ -226,7 +227,7 @@ def test_cli_record_end_to_end(tmp_path):
 def test_cli_remote_bind_needs_the_flag_and_warns(tmp_path):
     cmd = [sys.executable, "-m", "gwtool", "demo", "record", "--targets", "prox-main", "--episodes", "1",
            "-o", str(tmp_path / "d"), "--port", "0", "--host", "0.0.0.0", "--allow-remote"]
-    env = {**os.environ, "PYTHONPATH": str(ROOT / "python"), "COLUMNS": "200"}
+    env = subprocess_env(COLUMNS="200")
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env, cwd=tmp_path)
     try:
         lines = []

@@ -15,6 +15,7 @@ from typer.testing import CliRunner
 
 from gwtool.cli.main import app
 from gwtool.stats.runs import EPISODE_COLUMNS
+from conftest import subprocess_env
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -168,7 +169,7 @@ def test_every_error_exits_2_with_one_line(pair, tmp_path):
 
 def test_module_entry_point_json_and_error(pair):
     ra, rb, _, _ = pair
-    env = dict(os.environ, PYTHONPATH=str(REPO / "python"))
+    env = subprocess_env()
     ok = subprocess.run([sys.executable, "-m", "gwtool", "stats", "compare", str(ra), str(rb), "--json"],
                         capture_output=True, text=True, env=env, timeout=120)
     assert ok.returncode == 0, ok.stderr

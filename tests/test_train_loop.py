@@ -18,6 +18,7 @@ from gwtool.errors import GwtoolError
 from gwtool.train.loop import Trainer, train
 from gwtool.train.presets import compose_config
 from gwtool.train.run import EPISODE_COLUMNS, RunFolder
+from conftest import subprocess_env
 
 torch.set_num_threads(1)
 TOY = "gwtool.agent.toy:ToyGoalSideEnv"
@@ -359,7 +360,7 @@ def test_cli_ctrl_c_saves_exits_130_and_resumes(tmp_path):
     yaml_path.write_text(f"env_id: '{TOY}'\nepisodes: 100000\nmax_steps: 20\nfill: {{steps: 40}}\n"
                          "agent: {hidden: 32, buffer_size: 2000, precision: fp32, batch_size: 8}\n")
     out = tmp_path / "run"
-    env = {**os.environ, "PYTHONPATH": str(Path(__file__).resolve().parents[1] / "python")}
+    env = subprocess_env()
     cmd = [sys.executable, "-m", "gwtool", "train", "--config", str(yaml_path), "--out", str(out), "--no-progress"]
     proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     deadline = time.time() + 120
