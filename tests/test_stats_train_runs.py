@@ -39,11 +39,13 @@ def test_summary_and_compare_on_trained_toy_runs(tmp_path):
         assert r["success_rate"] == pytest.approx(run.episodes.success.mean())
         assert r["steps_first100_mean"] == pytest.approx(run.episodes.steps.mean())
     res = CliRunner().invoke(app, ["stats", "compare", str(folders[0]), str(folders[2]), "--window", "all", "--json"])
-    if res.exit_code == 2:  # eight toy episodes may hold fewer than six unequal pairs: a clean refusal
-        assert "too few pairs" in res.stderr
+    # Eight toy episodes may hold fewer than six unequal pairs: then (and only then) a clean refusal.
+    nonzero = int((runs[0].episodes.steps != runs[2].episodes.steps).sum())
+    if nonzero < 6:
+        assert res.exit_code == 2 and f"{nonzero} non-zero differences out of 8 pairs" in res.stderr, res.output
     else:
         assert res.exit_code == 0, res.output
-        assert json.loads(res.stdout)["n"] == 8
+        assert json.loads(res.stdout)["n"] == 8 and json.loads(res.stdout)["n_nonzero"] == nonzero
     res = CliRunner().invoke(app, ["stats", "plot", *map(str, folders), "-o", str(tmp_path / "fig"), "--window", "4"])
     assert res.exit_code == 0, res.output
     assert (tmp_path / "fig" / "learning_curves.svg").is_file()
