@@ -15,18 +15,8 @@ from typing import Any
 import numpy as np
 
 from gwtool.errors import GwtoolError
+from gwtool.train.run import EPISODE_COLUMNS  # the run-folder format is the writer's
 
-EPISODE_COLUMNS = (
-    "episode",
-    "target",
-    "success",
-    "steps",
-    "operating_time_s",
-    "wall_time_s",
-    "total_reward",
-    "max_wall_force_n",
-    "terminal_reason",
-)
 _NUMERIC = ("steps", "operating_time_s", "wall_time_s", "total_reward", "max_wall_force_n")
 _TRUE = {"1", "true", "yes", "1.0"}
 _FALSE = {"0", "false", "no", "0.0"}
