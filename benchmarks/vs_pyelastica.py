@@ -65,11 +65,13 @@ def run_pyelastica(t_end: float, dt: float, damping: float) -> tuple[float, floa
     sim.append(rod)
     sim.constrain(rod).using(ea.OneEndFixedBC, constrained_position_idx=(0,), constrained_director_idx=(0,))
     sim.add_forcing_to(rod).using(ea.GravityForces, acc_gravity=np.array([0.0, -G, 0.0]))
-    sim.dampen(rod).using(ea.AnalyticalLinearDamper, damping_constant=damping, time_step=dt)
+    # uniform_damping_constant is a rate (1/s) for every node; the deprecated `damping_constant` is not
+    # divided by the (tiny) nodal mass and freezes this thin wire in place.
+    sim.dampen(rod).using(ea.AnalyticalLinearDamper, uniform_damping_constant=damping, time_step=dt)
     sim.finalize()
     steps = int(round(t_end / dt))
     t0 = time.perf_counter()
-    ea.integrate(ea.PositionVerlet(), sim, t_end, steps, progress_bar=True)
+    ea.integrate(ea.PositionVerlet(), sim, t_end, steps, progress_bar=False)
     wall = time.perf_counter() - t0
     return wall, -float(rod.position_collection[1, -1])
 
@@ -78,7 +80,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--dt", type=float, default=1e-2, help="rodsim backward-Euler step (s)")
     parser.add_argument("--pyelastica-dt", type=float, default=2e-7)
-    parser.add_argument("--pyelastica-damping", type=float, default=40.0, help="linear damping constant (1/s)")
+    parser.add_argument("--pyelastica-damping", type=float, default=40.0, help="uniform linear damping rate (1/s): amplitude decays as exp(-rate t / 2)")
     parser.add_argument("--pyelastica-window", type=float, default=1.0,
                         help="simulated seconds of PyElastica actually run (wall time extrapolated to 1 s)")
     args = parser.parse_args()
