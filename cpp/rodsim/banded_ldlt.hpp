@@ -20,6 +20,7 @@ class BandedLDLT {
     a_.assign(static_cast<size_t>(n_) * w_, 0.0);
     l_.assign(static_cast<size_t>(n_) * w_, 0.0);
     d_.assign(n_, 0.0);
+    dinv_.assign(n_, 0.0);
     tmp_.assign(w_, 0.0);
   }
   int size() const { return n_; }
@@ -45,28 +46,9 @@ class BandedLDLT {
 
   // Factor A + shift I = L D L^T. Returns false on a pivot <= rel_tol * |A_ii + shift|.
   bool factor(double shift = 0.0, double rel_tol = 1e-14) {
-    for (int i = 0; i < n_; ++i) {
-      const int j0 = std::max(0, i - b_);
-      double* li = &l_[static_cast<size_t>(i) * w_];
-      const double* ai = &a_[static_cast<size_t>(i) * w_];
-      // tmp[j] = L(i, j) * D(j) accumulates row i of L D.
-      double di = ai[b_] + shift;
-      for (int j = j0; j < i; ++j) {
-        const double* lj = &l_[static_cast<size_t>(j) * w_];
-        double s = ai[j - i + b_];
-        const int k0 = std::max(j0, j - b_);
-        for (int k = k0; k < j; ++k) s -= tmp_[k - j0] * lj[k - j + b_];
-        tmp_[j - j0] = s;             // = L(i, j) * D(j)
-        const double lij = s / d_[j];
-        li[j - i + b_] = lij;
-        di -= lij * s;
-      }
-      const double scale = std::abs(ai[b_] + shift);
-      if (!(di > rel_tol * scale) || !std::isfinite(di)) return false;
-      d_[i] = di;
-      li[b_] = 1.0;
-    }
-    return true;
+    // The rod's band (half bandwidth 10) gets a version the compiler can unroll.
+    if (b_ == 10) return factor_impl<10>(shift, rel_tol);
+    return factor_impl<0>(shift, rel_tol);
   }
 
   // Solve (L D L^T) x = rhs in place.
@@ -78,7 +60,7 @@ class BandedLDLT {
       for (int j = std::max(0, i - b_); j < i; ++j) s -= li[j - i + b_] * x[j];
       x[i] = s;
     }
-    for (int i = 0; i < n_; ++i) x[i] /= d_[i];
+    for (int i = 0; i < n_; ++i) x[i] *= dinv_[i];
     for (int i = n_ - 1; i >= 0; --i) {
       double s = x[i];
       for (int k = i + 1; k <= std::min(n_ - 1, i + b_); ++k) s -= l_[static_cast<size_t>(k) * w_ + (i - k + b_)] * x[k];
@@ -101,8 +83,37 @@ class BandedLDLT {
   }
 
  private:
+  // B > 0: the half bandwidth as a compile-time constant (must equal b_); 0: b_ at run time.
+  template <int B>
+  bool factor_impl(double shift, double rel_tol) {
+    const int b = B > 0 ? B : b_, w = b + 1;
+    for (int i = 0; i < n_; ++i) {
+      const int j0 = std::max(0, i - b);
+      double* li = &l_[static_cast<size_t>(i) * w];
+      const double* ai = &a_[static_cast<size_t>(i) * w];
+      // tmp[j] = L(i, j) * D(j) accumulates row i of L D.
+      const double aii = ai[b] + shift;
+      double di = aii;
+      for (int j = j0; j < i; ++j) {
+        const double* lj = &l_[static_cast<size_t>(j) * w];
+        double s = ai[j - i + b];
+        const int k0 = std::max(j0, j - b);
+        for (int k = k0; k < j; ++k) s -= tmp_[k - j0] * lj[k - j + b];
+        tmp_[j - j0] = s;  // = L(i, j) * D(j)
+        const double lij = s * dinv_[j];
+        li[j - i + b] = lij;
+        di -= lij * s;
+      }
+      if (!(di > rel_tol * std::abs(aii)) || !std::isfinite(di)) return false;
+      d_[i] = di;
+      dinv_[i] = 1.0 / di;
+      li[b] = 1.0;
+    }
+    return true;
+  }
+
   int n_ = 0, b_ = 0, w_ = 1;
-  std::vector<double> a_, l_, d_, tmp_;
+  std::vector<double> a_, l_, d_, dinv_, tmp_;
 };
 
 }  // namespace rodsim

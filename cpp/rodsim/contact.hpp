@@ -3,6 +3,7 @@
 // tube tree, each united with the guiding catheter's interior (max of the SDFs); plus planes
 // and cylinders for validation set-ups. Contact is an IPC barrier on d = sdf - r per sample.
 #pragma once
+#include <limits>
 #include <vector>
 #include "sdf2d.hpp"
 #include "tubes.hpp"
@@ -80,60 +81,76 @@ class Environment {
 
   // Evaluate every surface at p into out[0 .. count()). Derivatives only if derivs.
   void evaluate(const Vec3& p, bool derivs, SurfacePoint* out) const {
-    TubeSample cs;
+    evaluate(p, derivs ? std::numeric_limits<double>::infinity() : -std::numeric_limits<double>::infinity(), out);
+  }
+
+  // Evaluate every surface at p into out[0 .. count()); gradient and Hessian only of the
+  // surfaces whose value lies below deriv_below (the ones in contact), in one pass.
+  void evaluate(const Vec3& p, double deriv_below, SurfacePoint* out) const {
     const bool has_cath = !cath_.empty();
-    if (has_cath) cs = cath_.eval(p, derivs);
-    int k = 0;
+    TubeSet::Hit ch;
+    if (has_cath) ch = cath_.nearest(p);
+    bool cath_done = false;
+    Vec3 cath_grad = Vec3::Zero();
+    Mat3 cath_hess = Mat3::Zero();
+    // The union with the catheter interior: true if the catheter is the larger (then sp holds
+    // its value and, when wanted, its derivatives).
     auto unite = [&](SurfacePoint& sp) {
-      if (has_cath && cs.value > sp.d) {
-        sp.d = cs.value;
-        sp.grad = cs.grad;
-        sp.hess = cs.hess;
+      if (!(has_cath && ch.value > sp.d)) return false;
+      sp.d = ch.value;
+      if (sp.d < deriv_below) {
+        if (!cath_done && ch.seg >= 0) cath_.derivs(p, ch, cath_grad, cath_hess);
+        cath_done = true;
+        sp.grad = cath_grad;
+        sp.hess = cath_hess;
       }
+      return true;
     };
+    int k = 0;
     if (!sdf2d_.empty()) {
       SurfacePoint& w = out[k++];
-      if (derivs) {
+      w.d = sdf2d_.value(p.x(), p.y());
+      if (!unite(w) && w.d < deriv_below) {
         const Sdf2dSample s = sdf2d_.eval(p.x(), p.y());
         w.d = s.value;
         w.grad = Vec3(s.grad.x(), s.grad.y(), 0.0);
         w.hess.setZero();
         w.hess.topLeftCorner<2, 2>() = s.hess;
-      } else {
-        w.d = sdf2d_.value(p.x(), p.y());
       }
-      unite(w);
       SurfacePoint& top = out[k++];
       top.d = 0.5 * depth_ - p.z();
-      if (derivs) {
+      if (!unite(top) && top.d < deriv_below) {
         top.grad = Vec3(0, 0, -1);
         top.hess.setZero();
       }
-      unite(top);
       SurfacePoint& bot = out[k++];
       bot.d = 0.5 * depth_ + p.z();
-      if (derivs) {
+      if (!unite(bot) && bot.d < deriv_below) {
         bot.grad = Vec3(0, 0, 1);
         bot.hess.setZero();
       }
-      unite(bot);
     } else if (!tubes_.empty()) {
       SurfacePoint& w = out[k++];
-      const TubeSample s = tubes_.eval(p, derivs);
-      w.d = s.value;
-      w.grad = s.grad;
-      w.hess = s.hess;
-      unite(w);
+      const TubeSet::Hit h = tubes_.nearest(p);
+      w.d = h.value;
+      if (!unite(w) && w.d < deriv_below) {
+        w.grad.setZero();
+        w.hess.setZero();
+        if (h.seg >= 0) tubes_.derivs(p, h, w.grad, w.hess);
+      }
     } else if (has_cath) {
       SurfacePoint& w = out[k++];
-      w.d = cs.value;
-      w.grad = cs.grad;
-      w.hess = cs.hess;
+      w.d = ch.value;
+      if (w.d < deriv_below) {
+        w.grad.setZero();
+        w.hess.setZero();
+        if (ch.seg >= 0) cath_.derivs(p, ch, w.grad, w.hess);
+      }
     }
     for (const Plane& pl : planes_) {
       SurfacePoint& s = out[k++];
       s.d = pl.normal.dot(p - pl.point);
-      if (derivs) {
+      if (s.d < deriv_below) {
         s.grad = pl.normal;
         s.hess.setZero();
       }
@@ -144,7 +161,7 @@ class Environment {
       const Vec3 radial = w - w.dot(c.axis) * c.axis;
       const double rho = std::max(radial.norm(), 1e-12);
       s.d = rho - c.radius;
-      if (derivs) {
+      if (s.d < deriv_below) {
         const Vec3 n = radial / rho;
         s.grad = n;
         s.hess = (Mat3::Identity() - c.axis * c.axis.transpose() - n * n.transpose()) / rho;

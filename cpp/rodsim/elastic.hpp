@@ -40,7 +40,13 @@ inline double stretch_energy(const Vec3& xa, const Vec3& xb, double EA, double l
       H->block<3, 3>(3, 0) = -He;
     }
   }
-  return EA * (len - l0 - l0 * std::log(ratio));
+  // EA l0 (e - ln(1 + e)) with e the strain, without the cancellation of len - l0 - l0 ln(len / l0):
+  // that left a round-off of ~1e-15 J per edge, above the energy decrease of Newton's last
+  // iterations, so the line search stalled on noise.
+  const double st = ratio - 1.0;
+  const double f = std::abs(st) < 1e-3 ? st * st * (0.5 - st * (1.0 / 3.0 - st * (0.25 - st * 0.2)))
+                                       : st - std::log1p(st);
+  return EA * l0 * f;
 }
 
 // Geometry shared by the bending and twisting terms of one interior vertex.
@@ -144,65 +150,62 @@ inline double bend_twist_energy(const VertexGeometry& g, double EI, double GJ, d
   if (grad) *grad += kbend * (d1 * gk1 + d2 * gk2) + ktw * dm * gm;
   if (!H) return energy;
 
-  // Second derivatives of the curvatures.
+  // Second derivatives of the curvatures and the twist, each weighted by its factor in the
+  // Hessian (kbend d1, kbend d2, ktw dm), summed in edge space and scattered once.
   const Mat3 I = Mat3::Identity();
   const double ne2 = g.ne * g.ne, nf2 = g.nf * g.nf, nenf = g.ne * g.nf;
   const Mat3 tt_tt = g.tt * g.tt.transpose();
-  Mat11 Hk1 = Mat11::Zero(), Hk2 = Mat11::Zero(), Hm = Mat11::Zero();
+  const Mat3 Pe = I - g.te * g.te.transpose(), Pf = I - g.tf * g.tf.transpose();
+  const Mat3 Ief = I + g.te * g.tf.transpose();
+  const double w1 = kbend * d1, w2 = kbend * d2, wm = ktw * dm;
+  Mat3 Dee, Def, Dff;
+  Vec3 DeTe, DeTf, DfTe, DfTf;
+  double H33, H77;
   {
     const Vec3 a = g.tf.cross(td2), b = g.te.cross(td2);
     const Mat3 a_tt = a * g.tt.transpose(), b_tt = b * g.tt.transpose();
     const Mat3 kb_m2e = g.kb * g.m2e.transpose(), kb_m2f = g.kb * g.m2f.transpose();
-    const Mat3 Dee = (2.0 * k1 * tt_tt - a_tt - a_tt.transpose()) / ne2 -
-                     k1 / (g.chi * ne2) * (I - g.te * g.te.transpose()) +
-                     (kb_m2e + kb_m2e.transpose()) / (4.0 * ne2);
-    const Mat3 Dff = (2.0 * k1 * tt_tt + b_tt + b_tt.transpose()) / nf2 -
-                     k1 / (g.chi * nf2) * (I - g.tf * g.tf.transpose()) +
-                     (kb_m2f + kb_m2f.transpose()) / (4.0 * nf2);
-    const Mat3 Def = -k1 / (g.chi * nenf) * (I + g.te * g.tf.transpose()) +
-                     (2.0 * k1 * tt_tt - a_tt + b_tt.transpose() - cross_matrix(td2)) / nenf;
-    scatter_edge_hessian(Dee, Def, Dff, Hk1);
-    Hk1(3, 3) += -0.5 * g.kb.dot(g.m2e);
-    Hk1(7, 7) += -0.5 * g.kb.dot(g.m2f);
-    const Vec3 DeTe = ine * (0.5 * g.kb.dot(g.m1e) * g.tt - g.tf.cross(g.m1e) / g.chi);
-    const Vec3 DeTf = ine * (0.5 * g.kb.dot(g.m1f) * g.tt - g.tf.cross(g.m1f) / g.chi);
-    const Vec3 DfTe = inf * (0.5 * g.kb.dot(g.m1e) * g.tt + g.te.cross(g.m1e) / g.chi);
-    const Vec3 DfTf = inf * (0.5 * g.kb.dot(g.m1f) * g.tt + g.te.cross(g.m1f) / g.chi);
-    scatter_edge_theta(DeTe, DfTe, 3, Hk1);
-    scatter_edge_theta(DeTf, DfTf, 7, Hk1);
+    Dee = w1 * ((2.0 * k1 * tt_tt - a_tt - a_tt.transpose()) / ne2 - k1 / (g.chi * ne2) * Pe +
+                (kb_m2e + kb_m2e.transpose()) / (4.0 * ne2));
+    Dff = w1 * ((2.0 * k1 * tt_tt + b_tt + b_tt.transpose()) / nf2 - k1 / (g.chi * nf2) * Pf +
+                (kb_m2f + kb_m2f.transpose()) / (4.0 * nf2));
+    Def = w1 * (-k1 / (g.chi * nenf) * Ief + (2.0 * k1 * tt_tt - a_tt + b_tt.transpose() - cross_matrix(td2)) / nenf);
+    H33 = w1 * (-0.5 * g.kb.dot(g.m2e));
+    H77 = w1 * (-0.5 * g.kb.dot(g.m2f));
+    DeTe = w1 * ine * (0.5 * g.kb.dot(g.m1e) * g.tt - g.tf.cross(g.m1e) / g.chi);
+    DeTf = w1 * ine * (0.5 * g.kb.dot(g.m1f) * g.tt - g.tf.cross(g.m1f) / g.chi);
+    DfTe = w1 * inf * (0.5 * g.kb.dot(g.m1e) * g.tt + g.te.cross(g.m1e) / g.chi);
+    DfTf = w1 * inf * (0.5 * g.kb.dot(g.m1f) * g.tt + g.te.cross(g.m1f) / g.chi);
   }
   {
     const Vec3 a = g.tf.cross(td1), b = g.te.cross(td1);
     const Mat3 a_tt = a * g.tt.transpose(), b_tt = b * g.tt.transpose();
     const Mat3 kb_m1e = g.kb * g.m1e.transpose(), kb_m1f = g.kb * g.m1f.transpose();
-    const Mat3 Dee = (2.0 * k2 * tt_tt + a_tt + a_tt.transpose()) / ne2 -
-                     k2 / (g.chi * ne2) * (I - g.te * g.te.transpose()) -
-                     (kb_m1e + kb_m1e.transpose()) / (4.0 * ne2);
-    const Mat3 Dff = (2.0 * k2 * tt_tt - b_tt - b_tt.transpose()) / nf2 -
-                     k2 / (g.chi * nf2) * (I - g.tf * g.tf.transpose()) -
-                     (kb_m1f + kb_m1f.transpose()) / (4.0 * nf2);
-    const Mat3 Def = -k2 / (g.chi * nenf) * (I + g.te * g.tf.transpose()) +
-                     (2.0 * k2 * tt_tt + a_tt - b_tt.transpose() + cross_matrix(td1)) / nenf;
-    scatter_edge_hessian(Dee, Def, Dff, Hk2);
-    Hk2(3, 3) += 0.5 * g.kb.dot(g.m1e);
-    Hk2(7, 7) += 0.5 * g.kb.dot(g.m1f);
-    const Vec3 DeTe = ine * (0.5 * g.kb.dot(g.m2e) * g.tt - g.tf.cross(g.m2e) / g.chi);
-    const Vec3 DeTf = ine * (0.5 * g.kb.dot(g.m2f) * g.tt - g.tf.cross(g.m2f) / g.chi);
-    const Vec3 DfTe = inf * (0.5 * g.kb.dot(g.m2e) * g.tt + g.te.cross(g.m2e) / g.chi);
-    const Vec3 DfTf = inf * (0.5 * g.kb.dot(g.m2f) * g.tt + g.te.cross(g.m2f) / g.chi);
-    scatter_edge_theta(DeTe, DfTe, 3, Hk2);
-    scatter_edge_theta(DeTf, DfTf, 7, Hk2);
+    Dee += w2 * ((2.0 * k2 * tt_tt + a_tt + a_tt.transpose()) / ne2 - k2 / (g.chi * ne2) * Pe -
+                 (kb_m1e + kb_m1e.transpose()) / (4.0 * ne2));
+    Dff += w2 * ((2.0 * k2 * tt_tt - b_tt - b_tt.transpose()) / nf2 - k2 / (g.chi * nf2) * Pf -
+                 (kb_m1f + kb_m1f.transpose()) / (4.0 * nf2));
+    Def += w2 * (-k2 / (g.chi * nenf) * Ief + (2.0 * k2 * tt_tt + a_tt - b_tt.transpose() + cross_matrix(td1)) / nenf);
+    H33 += w2 * (0.5 * g.kb.dot(g.m1e));
+    H77 += w2 * (0.5 * g.kb.dot(g.m1f));
+    DeTe += w2 * ine * (0.5 * g.kb.dot(g.m2e) * g.tt - g.tf.cross(g.m2e) / g.chi);
+    DeTf += w2 * ine * (0.5 * g.kb.dot(g.m2f) * g.tt - g.tf.cross(g.m2f) / g.chi);
+    DfTe += w2 * inf * (0.5 * g.kb.dot(g.m2e) * g.tt + g.te.cross(g.m2e) / g.chi);
+    DfTf += w2 * inf * (0.5 * g.kb.dot(g.m2f) * g.tt + g.te.cross(g.m2f) / g.chi);
   }
   {
     // Second derivatives of the reference twist.
     const Vec3 te_tt = g.te + g.tt, tf_tt = g.tf + g.tt;
-    const Mat3 Dee = -0.25 / ne2 * (g.kb * te_tt.transpose() + te_tt * g.kb.transpose());
-    const Mat3 Dff = -0.25 / nf2 * (g.kb * tf_tt.transpose() + tf_tt * g.kb.transpose());
-    const Mat3 Def = 0.5 / nenf * (2.0 / g.chi * cross_matrix(g.te) - g.kb * g.tt.transpose());
-    scatter_edge_hessian(Dee, Def, Dff, Hm);
+    Dee += (-0.25 * wm / ne2) * (g.kb * te_tt.transpose() + te_tt * g.kb.transpose());
+    Dff += (-0.25 * wm / nf2) * (g.kb * tf_tt.transpose() + tf_tt * g.kb.transpose());
+    Def += (0.5 * wm / nenf) * (2.0 / g.chi * cross_matrix(g.te) - g.kb * g.tt.transpose());
   }
-  *H += kbend * (gk1 * gk1.transpose() + gk2 * gk2.transpose() + d1 * Hk1 + d2 * Hk2) +
-        ktw * (gm * gm.transpose() + dm * Hm);
+  scatter_edge_hessian(Dee, Def, Dff, *H);
+  (*H)(3, 3) += H33;
+  (*H)(7, 7) += H77;
+  scatter_edge_theta(DeTe, DfTe, 3, *H);
+  scatter_edge_theta(DeTf, DfTf, 7, *H);
+  H->noalias() += kbend * (gk1 * gk1.transpose() + gk2 * gk2.transpose()) + ktw * (gm * gm.transpose());
   return energy;
 }
 

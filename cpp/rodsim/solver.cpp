@@ -88,7 +88,7 @@ Simulator::Simulator(const RodSpec& spec, const SimParams& params) : m_(build_mo
   presc_.assign(N, 0);
   fext_.assign(n, Vec3::Zero());
 
-  q_ = qn_ = qpred_ = g_ = dq_ = qtrial_ = g_rec_ = pstart_ = pend_ = pendall_ = VecX::Zero(N);
+  q_ = qn_ = qpred_ = g_ = dq_ = qtrial_ = qexp_ = g_rec_ = pstart_ = pend_ = pendall_ = VecX::Zero(N);
   if (m_.banded()) band_.resize(N, 10);
   else dense_ = Eigen::MatrixXd::Zero(N, N);
   a1w_ = ref_a1_ = s_.a1;
@@ -449,15 +449,19 @@ double Simulator::evaluate(const VecX& q, const Terms& t, bool grad, bool hess) 
       for (int k = 0; k < s_.nlag; ++k) lag_index_[static_cast<size_t>(s_.lag[k].sample) * ns + s_.lag[k].surface] = k;
   }
   n_active_ = 0;
+  if (hess) n_stick_ = n_slip_ = 0;
   if (t.contact && ns > 0) {
     SurfacePoint sp[Environment::kMaxSurfaces];
     Eigen::Matrix<double, 7, 7> H7;
+    const bool need_derivs = grad || hess || t.record;
     for (int k = 0; k < static_cast<int>(samples_.size()); ++k) {
       const Sample& smp = samples_[k];
       const int j = smp.edge;
       const double s = smp.s, r = m_.radius[j];
       const Vec3 p = (1.0 - s) * q.segment<3>(smp.idx[0]) + s * q.segment<3>(smp.idx[4]);
-      env_.evaluate(p, false, sp);
+      // One pass: derivatives only of the surfaces within the barrier zone, and only if needed
+      // (with a margin far above round-off, so that every surface with sp.d - r < dhat has them).
+      env_.evaluate(p, need_derivs ? r + p_.dhat + 1e-12 : -kInf, sp);
       bool active = false;
       const double floor_d = p_.penalty > 0 ? -p_.max_penetration : 0.0;
       for (int c = 0; c < ns; ++c) {
@@ -468,12 +472,12 @@ double Simulator::evaluate(const VecX& q, const Terms& t, bool grad, bool hess) 
       }
       if (!active) continue;
       ++n_active_;
-      env_.evaluate(p, true, sp);
       for (int c = 0; c < ns; ++c) {
         const double d = sp[c].d - r;
         if (d >= p_.dhat) continue;
         const BarrierValue bv = p_.penalty > 0 ? quadratic_penalty(d, p_.dhat, p_.penalty / p_.kappa) : ipc_barrier(d, p_.dhat);
         E += p_.kappa * bv.b;
+        if (!need_derivs) continue;
         const Vec3 gp = p_.kappa * bv.db * sp[c].grad;
         if (grad) {
           g_.segment<3>(smp.idx[0]) += (1.0 - s) * gp;
@@ -542,6 +546,7 @@ double Simulator::evaluate(const VecX& q, const Terms& t, bool grad, bool hess) 
       T.col(1) = L.t2;
       const Eigen::Vector2d u = T.transpose() * w;
       E += friction_term(u, L.lambda, L.mu_s, L.mu_k, law, (grad || t.record) ? &gu : nullptr, hess ? &Hu : nullptr);
+      if (hess) ++(u.squaredNorm() < p_.friction_eps * p_.friction_eps ? n_stick_ : n_slip_);
       if (grad || t.record) {
         const Vec3 gw = T * gu;
         if (grad) {
@@ -581,11 +586,18 @@ bool Simulator::factor_and_solve() {
       double dmax = 0;
       for (int i = 0; i < m_.ndof; ++i) dmax = std::max(dmax, std::abs(band_.diag(i)));
       double shift = 1e-10 * std::max(dmax, 1e-12);
-      for (int k = 0; k < 24 && !ok; ++k, shift *= 10.0) ok = band_.factor(shift);
+      for (int k = 0; k < 24 && !ok; ++k) {
+        ok = band_.factor(shift);
+        if (!ok) shift *= 10.0;
+      }
       // The first positive-definite shift leaves a near-singular matrix whose Newton step shoots
-      // along the (former) negative direction; a further factor 10 keeps the step moderate.
-      if (ok) ok = band_.factor(shift * 10.0);
-      if (debug_enabled()) std::fprintf(stderr, "regularised shift %.3e ok %d\n", shift / 10.0, ok);
+      // along the (former) negative direction; twice that shift keeps the step moderate. (The
+      // loop used to leave 100x the first positive-definite shift: a uniform shift that large
+      // froze the twist dofs (~1e-3 N m/rad) and the floppy tip, and Newton crawled for hundreds
+      // of iterations into a halving and a rolled-back command; 2x: no such failure in 3,000
+      // soak commands, 10x: 5.)
+      if (ok) ok = band_.factor(2.0 * shift);
+      if (debug_enabled()) std::fprintf(stderr, "regularised shift %.3e ok %d\n", shift, ok);
       if (!ok) return false;
     }
     band_.solve(dq_);
@@ -606,6 +618,18 @@ bool Simulator::factor_and_solve() {
   }
   dq_ = llt_.solve(dq_);
   return dq_.allFinite();
+}
+
+void Simulator::pin_prescribed() {
+  for (int i : presc_list_) {
+    g_[i] = 0.0;
+    if (m_.banded()) band_.pin(i);
+    else {
+      dense_.row(i).setZero();
+      dense_.col(i).setZero();
+      dense_(i, i) = 1.0;
+    }
+  }
 }
 
 bool Simulator::solve_increment(double h, bool dynamic, int& iterations) {
@@ -633,15 +657,7 @@ bool Simulator::solve_increment(double h, bool dynamic, int& iterations) {
   if (!std::isfinite(E)) return false;
   for (int it = 0; it < p_.max_newton; ++it) {
     ++iterations;
-    for (int i : presc_list_) {
-      g_[i] = 0.0;
-      if (m_.banded()) band_.pin(i);
-      else {
-        dense_.row(i).setZero();
-        dense_.col(i).setZero();
-        dense_(i, i) = 1.0;
-      }
-    }
+    pin_prescribed();
     dq_ = -g_;
     if (!factor_and_solve()) return false;
     double mx = 0, mt = 0;
@@ -662,10 +678,14 @@ bool Simulator::solve_increment(double h, bool dynamic, int& iterations) {
     const bool conv = mx < p_.tol_x && mt < p_.tol_theta;
     const double gd = g_.dot(dq_);
     double alpha = 1.0, Et = kInf;
-    bool accepted = false;
+    bool accepted = false, derivs = false;
     for (int ls = 0; ls < p_.line_search_max; ++ls) {
       qtrial_ = q_ + alpha * dq_;
-      Et = evaluate(qtrial_, t, false, false);
+      // The full step is accepted in most iterations: evaluate it with the gradient and Hessian
+      // at once. Its frames are transported from q_, which is exactly what the re-evaluation
+      // after accept_reference() would compute, so that evaluation is saved.
+      derivs = ls == 0 && !conv;
+      Et = evaluate(qtrial_, t, derivs, derivs);
       if (std::isfinite(Et) && Et <= E + 1e-4 * alpha * gd + 1e-13 * std::abs(E)) {
         accepted = true;
         break;
@@ -676,10 +696,36 @@ bool Simulator::solve_increment(double h, bool dynamic, int& iterations) {
       // Within round-off of the minimum: keep q_ as the solution.
       return conv || (mx < 100.0 * p_.tol_x && mt < 100.0 * p_.tol_theta);
     }
-    if (debug_enabled()) std::fprintf(stderr, "it %d E %.6e gd %.3e alpha %g mx %.3e @%d mt %.3e @%d active %d\n", it, E, gd, alpha, mx, imx, mt, imt, n_active_);
+    if (derivs && p_.expand_steps > 0 && g_.dot(dq_) < 0.5 * gd) {
+      // The energy still falls at more than half its initial rate at the end of the full step:
+      // the quadratic model is too stiff along dq (a wedged tip creeping along a wall, an
+      // approach to a snap), where Newton crawls for hundreds of iterations. Try doubling the
+      // step while that lowers the energy further (within the step cap).
+      double best = Et, a = 1.0;
+      for (int k = 0; k < p_.expand_steps && 2.0 * a * mx <= p_.max_step; ++k) {
+        qexp_ = q_ + (2.0 * a) * dq_;
+        const double Ee = evaluate(qexp_, t, false, false);
+        if (!(Ee < best)) break;
+        best = Ee;
+        a *= 2.0;
+      }
+      if (a > 1.0) {
+        qtrial_ = q_ + a * dq_;
+        Et = evaluate(qtrial_, t, true, true);
+        if (!std::isfinite(Et)) return false;
+        alpha = a;
+      } else {
+        compute_frames(qtrial_);  // the frames of the full step (the trials moved them)
+      }
+    }
+    if (debug_enabled()) std::fprintf(stderr, "it %d E %.6e gd %.3e alpha %g mx %.3e @%d mt %.3e @%d active %d stick %d slip %d\n", it, E, gd, alpha, mx, imx, mt, imt, n_active_, n_stick_, n_slip_);
     q_ = qtrial_;
     accept_reference();
     if (conv) return true;
+    if (derivs) {
+      E = Et;
+      continue;
+    }
     // Re-evaluate with frames transported from the new iterate (exact gradient there).
     E = evaluate(q_, t, true, true);
     if (!std::isfinite(E)) return false;

@@ -22,9 +22,10 @@ struct SimParams {
   Vec3 gravity = Vec3::Zero();      // [m/s^2]
   double tol_x = 1e-8;              // Newton stops when every position update is below this [m]
   double tol_theta = 1e-6;          // ... and every twist update below this [rad]
-  int max_newton = 40;
+  int max_newton = 100;  // a snap-through or a tip rolling along a wall converges slowly but steadily
   int max_halvings = 4;             // a failed step is retried as 2, 4, ... 2^max_halvings steps
   int line_search_max = 30;
+  int expand_steps = 4;             // an accepted full Newton step may be doubled up to this often (0: never)
   bool predictor = false;           // start drive commands from the slid wire (measured: more iterations)
   double max_step = 1e-3;           // cap on any node's position update per Newton iteration [m]
   double dhat = 1e-4;               // barrier activation gap [m]
@@ -133,6 +134,7 @@ class Simulator {
   void add_local11(const std::array<int, 11>& idx, const Mat11& H);
   void add_local7(const std::array<int, 7>& idx, const Eigen::Matrix<double, 7, 7>& H);
   bool factor_and_solve();
+  void pin_prescribed();
   bool solve_increment(double h, bool dynamic, int& iterations);
   bool step_interval(double h, bool dynamic, double f0, double f1, int depth, CommandResult& res);
   void apply_prescribed_fraction(double f0, double f1);
@@ -158,7 +160,7 @@ class Simulator {
   std::vector<Sample> samples_;
 
   // Work space (allocated once).
-  VecX q_, qn_, qpred_, g_, dq_, qtrial_, g_rec_, pstart_, pend_, pendall_;
+  VecX q_, qn_, qpred_, g_, dq_, qtrial_, qexp_, g_rec_, pstart_, pend_, pendall_;
   BandedLDLT band_;
   Eigen::MatrixXd dense_;
   Eigen::LLT<Eigen::MatrixXd> llt_;
@@ -179,6 +181,7 @@ class Simulator {
   double guess_ds_ = 0, guess_dphi_ = 0, slide_ds_ = 0;
   bool slide_active_ = false;
   int n_active_ = 0;  // contact samples inside the barrier zone at the last evaluation
+  int n_stick_ = 0, n_slip_ = 0;  // lagged friction contacts sticking / slipping there (debug output)
 };
 
 }  // namespace rodsim

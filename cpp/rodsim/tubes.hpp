@@ -40,60 +40,76 @@ class TubeSet {
     return m;
   }
 
+  // The maximal tube at p: its value (kFar, seg < 0 far from every tube) and what its
+  // derivatives need.
+  struct Hit {
+    int seg = -1;
+    double value = kFar, s = 0, rho = 0;
+    Vec3 c = Vec3::Zero();  // closest centreline point
+  };
+
+  Hit nearest(const Vec3& p) const {
+    Hit h;
+    const long c = cell_of(p);
+    if (c < 0) return h;
+    for (int k = start_[c]; k < start_[c + 1]; ++k) {
+      const int si = items_[k];
+      const TubeSegment& sg = segs_[si];
+      const SegData& sd = data_[si];
+      double s = (p - sg.a).dot(sd.ab) * sd.inv_l2;
+      s = std::clamp(s, 0.0, 1.0);
+      const Vec3 cp = sg.a + s * sd.ab;
+      const double rho = (p - cp).norm();
+      const double val = sg.ra + (sg.rb - sg.ra) * s - rho;
+      if (val > h.value) {
+        h.value = val;
+        h.seg = si;
+        h.s = s;
+        h.rho = rho;
+        h.c = cp;
+      }
+    }
+    return h;
+  }
+
+  // Gradient and Hessian of the tube value at p (h from nearest(p), h.seg >= 0).
+  void derivs(const Vec3& p, const Hit& h, Vec3& grad, Mat3& hess) const {
+    const TubeSegment& sg = segs_[h.seg];
+    const SegData& sd = data_[h.seg];
+    const bool interior = h.s > 0.0 && h.s < 1.0 && sd.inv_l2 > 0;
+    const double rho = std::max(h.rho, 1e-12);
+    const Vec3 n = (p - h.c) / rho;
+    grad = -n;
+    Mat3 P = Mat3::Identity() - n * n.transpose();
+    if (interior) {
+      grad += (sg.rb - sg.ra) * sd.inv_l2 * sd.ab;
+      P -= sd.axis * sd.axis.transpose();
+    }
+    hess = -P / rho;
+  }
+
   // Value, and if want_derivs also gradient and Hessian of the active (maximal) tube.
   TubeSample eval(const Vec3& p, bool want_derivs) const {
     TubeSample out;
-    out.value = kFar;
+    const Hit h = nearest(p);
+    out.value = h.value;
     out.grad.setZero();
     out.hess.setZero();
-    const long c = cell_of(p);
-    if (c < 0) return out;
-    int best = -1;
-    double best_val = kFar, best_s = 0, best_rho = 0;
-    Vec3 best_c = Vec3::Zero();
-    for (int k = start_[c]; k < start_[c + 1]; ++k) {
-      const TubeSegment& sg = segs_[items_[k]];
-      const Vec3 ab = sg.b - sg.a;
-      const double L2 = ab.squaredNorm();
-      double s = L2 > 0 ? (p - sg.a).dot(ab) / L2 : 0.0;
-      s = std::clamp(s, 0.0, 1.0);
-      const Vec3 cp = sg.a + s * ab;
-      const double rho = (p - cp).norm();
-      const double val = sg.ra + (sg.rb - sg.ra) * s - rho;
-      if (val > best_val) {
-        best_val = val;
-        best = items_[k];
-        best_s = s;
-        best_rho = rho;
-        best_c = cp;
-      }
-    }
-    if (best < 0) return out;
-    out.value = best_val;
-    if (!want_derivs) return out;
-    const TubeSegment& sg = segs_[best];
-    const Vec3 ab = sg.b - sg.a;
-    const double L2 = ab.squaredNorm();
-    const bool interior = best_s > 0.0 && best_s < 1.0 && L2 > 0;
-    const double rho = std::max(best_rho, 1e-12);
-    const Vec3 n = (p - best_c) / rho;
-    out.grad = -n;
-    Mat3 P = Mat3::Identity() - n * n.transpose();
-    if (interior) {
-      const Vec3 ax = ab / std::sqrt(L2);
-      out.grad += (sg.rb - sg.ra) * ab / L2;
-      P -= ax * ax.transpose();
-    }
-    out.hess = -P / rho;
+    if (h.seg >= 0 && want_derivs) derivs(p, h, out.grad, out.hess);
     return out;
   }
 
  private:
+  struct SegData {
+    Vec3 ab, axis;  // b - a and its direction
+    double inv_l2;  // 1 / |b - a|^2 (0 for a degenerate segment)
+  };
+
   long cell_of(const Vec3& p) const {
     if (segs_.empty()) return -1;
     long idx[3];
     for (int k = 0; k < 3; ++k) {
-      const double u = (p[k] - lo_[k]) / cell_;
+      const double u = (p[k] - lo_[k]) * inv_cell_;
       if (!(u >= 0.0) || u >= dims_[k]) return -1;
       idx[k] = static_cast<long>(u);
     }
@@ -102,6 +118,14 @@ class TubeSet {
 
   void build_grid() {
     if (segs_.empty()) return;
+    data_.resize(segs_.size());
+    for (size_t i = 0; i < segs_.size(); ++i) {
+      const Vec3 ab = segs_[i].b - segs_[i].a;
+      const double L2 = ab.squaredNorm();
+      data_[i].ab = ab;
+      data_[i].inv_l2 = L2 > 0 ? 1.0 / L2 : 0.0;
+      data_[i].axis = L2 > 0 ? Vec3(ab / std::sqrt(L2)) : Vec3::Zero();
+    }
     const double rmax = max_radius();
     lo_ = Vec3::Constant(1e300);
     Vec3 hi = Vec3::Constant(-1e300);
@@ -125,6 +149,7 @@ class TubeSet {
       if (total <= 4000000) break;
       cell_ *= 1.5;
     }
+    inv_cell_ = 1.0 / cell_;
     const long ncell = dims_[0] * dims_[1] * dims_[2];
     std::vector<std::vector<int>> lists(ncell);
     const double reach = rmax + std::sqrt(3.0) * cell_;  // cell diagonal covers any query point
@@ -158,8 +183,9 @@ class TubeSet {
   }
 
   std::vector<TubeSegment> segs_;
+  std::vector<SegData> data_;
   Vec3 lo_ = Vec3::Zero();
-  double cell_ = 1.0;
+  double cell_ = 1.0, inv_cell_ = 1.0;
   long dims_[3] = {1, 1, 1};
   std::vector<int> start_, items_;
 };

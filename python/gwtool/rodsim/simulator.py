@@ -127,9 +127,10 @@ class SimParams:
     gravity: Sequence[float] = (0.0, 0.0, 0.0)  # [m/s^2]
     tol_x_mm: float = 1e-5  # Newton stops when every position update is below this
     tol_theta: float = 1e-6  # ... and every twist update below this [rad]
-    max_newton: int = 40
+    max_newton: int = 100  # a slow but steady solve (a snap-through, a tip rolling along a wall) needs up to ~60
     max_halvings: int = 4  # a failed solve is retried with the step halved, up to this often
     max_step_mm: float = 1.0  # cap on any node's position update per Newton iteration
+    expand_steps: int = 4  # a full Newton step along which the energy still falls steeply is doubled up to this often (0: never)
     predictor: bool = False  # start drive commands from the wire slid along itself (measured slower)
     dhat_mm: float = 0.1  # contact barrier acts within this gap
     kappa: float = 100.0  # barrier stiffness [N/m]
@@ -156,6 +157,7 @@ class SimParams:
         p.tol_theta = float(self.tol_theta)
         p.max_newton = int(self.max_newton)
         p.max_halvings = int(self.max_halvings)
+        p.expand_steps = int(self.expand_steps)
         p.max_step = self.max_step_mm * MM
         p.predictor = bool(self.predictor)
         p.dhat = self.dhat_mm * MM

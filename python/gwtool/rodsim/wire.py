@@ -136,7 +136,12 @@ class Wire:
     @staticmethod
     def default_params() -> SimParams:
         """Simulator settings for robot commands: Newton stops at 0.1 um / 1e-5 rad updates
-        (a tenth of the friction slip tolerance), which measured ~30 % fewer iterations than 0.01 um."""
+        (a tenth of the friction slip tolerance), which measured ~30 % fewer iterations than 0.01 um.
+        max_newton stays at its default of 100: a rotation that makes the tip roll or snap along the
+        wall converges slowly but steadily (up to ~60 iterations), and a halved command restarts
+        from scratch and is no easier; with a limit of 40, 0.4-16 % of the commands of
+        benchmarks/rodsim_speed.py were halved into failure and rolled back, at 100 none of 4,500
+        (seeds 0-2), and the commands took 25-75 % fewer iterations."""
         return SimParams(tol_x_mm=1e-4, tol_theta=1e-5)
 
     @staticmethod
