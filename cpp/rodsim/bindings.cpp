@@ -68,6 +68,7 @@ PYBIND11_MODULE(_rodsim, m) {
       .def_readwrite("max_halvings", &SimParams::max_halvings)
       .def_readwrite("line_search_max", &SimParams::line_search_max)
       .def_readwrite("expand_steps", &SimParams::expand_steps)
+      .def_readwrite("spin_predictor", &SimParams::spin_predictor)
       .def_readwrite("max_step", &SimParams::max_step)
       .def_readwrite("predictor", &SimParams::predictor)
       .def_readwrite("dhat", &SimParams::dhat)

@@ -85,11 +85,16 @@ class Environment {
   }
 
   // Evaluate every surface at p into out[0 .. count()); gradient and Hessian only of the
-  // surfaces whose value lies below deriv_below (the ones in contact), in one pass.
-  void evaluate(const Vec3& p, double deriv_below, SurfacePoint* out) const {
+  // surfaces whose value lies below deriv_below (the ones in contact), in one pass. Where the
+  // catheter interior alone gives a value of at least skip_above, the lumen surfaces united
+  // with it (wall and plates, or the tube tree) report that value, a lower bound of their own
+  // (their union with the catheter is a max), without evaluating the lumen.
+  void evaluate(const Vec3& p, double deriv_below, SurfacePoint* out,
+                double skip_above = std::numeric_limits<double>::infinity()) const {
     const bool has_cath = !cath_.empty();
     TubeSet::Hit ch;
     if (has_cath) ch = cath_.nearest(p);
+    const bool covered = has_cath && ch.value >= skip_above && ch.value >= deriv_below;
     bool cath_done = false;
     Vec3 cath_grad = Vec3::Zero();
     Mat3 cath_hess = Mat3::Zero();
@@ -107,7 +112,13 @@ class Environment {
       return true;
     };
     int k = 0;
-    if (!sdf2d_.empty()) {
+    if (covered && !sdf2d_.empty()) {
+      out[k++].d = ch.value;
+      out[k++].d = ch.value;
+      out[k++].d = ch.value;
+    } else if (covered && !tubes_.empty()) {
+      out[k++].d = ch.value;
+    } else if (!sdf2d_.empty()) {
       SurfacePoint& w = out[k++];
       w.d = sdf2d_.value(p.x(), p.y());
       if (!unite(w) && w.d < deriv_below) {

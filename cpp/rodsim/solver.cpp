@@ -461,7 +461,10 @@ double Simulator::evaluate(const VecX& q, const Terms& t, bool grad, bool hess) 
       const Vec3 p = (1.0 - s) * q.segment<3>(smp.idx[0]) + s * q.segment<3>(smp.idx[4]);
       // One pass: derivatives only of the surfaces within the barrier zone, and only if needed
       // (with a margin far above round-off, so that every surface with sp.d - r < dhat has them).
-      env_.evaluate(p, need_derivs ? r + p_.dhat + 1e-12 : -kInf, sp);
+      // A sample well inside the catheter needs no lumen evaluation (not when recording: the
+      // recorded margin is exact).
+      const double zone = r + p_.dhat + 1e-12;
+      env_.evaluate(p, need_derivs ? zone : -kInf, sp, t.record ? kInf : zone);
       bool active = false;
       const double floor_d = p_.penalty > 0 ? -p_.max_penetration : 0.0;
       for (int c = 0; c < ns; ++c) {
@@ -777,6 +780,10 @@ bool Simulator::step_interval(double h, bool dynamic, double f0, double f1, int 
   // The drive's predictor, scaled to this (possibly halved) interval.
   if (slide_active_ && p_.predictor) predict_slide((f1 - f0) * slide_ds_, 0.0, true);
   use_guess_ = slide_active_ && p_.predictor && guess_valid_;
+  if (spin_ != 0.0 && depth == 0 && p_.spin_predictor) {
+    predict_spin(spin_);
+    use_guess_ = guess_valid_;
+  }
   for (int i : presc_list_) pend_[i] = pstart_[i] + f1 * (pendall_[i] - pstart_[i]);
   // A static solve that is halved also ramps the loads (continuation).
   load_scale_ = dynamic ? 1.0 : load0_ + f1 * (load1_ - load0_);
@@ -857,10 +864,12 @@ CommandResult Simulator::command(double advance, double rotate, int substeps, do
     drive_targets(d0.s_base + advance * frac, d0.theta_base + rotate * frac);
     slide_active_ = true;
     slide_ds_ = advance / substeps;
+    spin_ = advance == 0.0 ? rotate / substeps : 0.0;
     pstart_ = s_.q;
     pendall_ = s_.target;
     const bool ok = step_interval(h, true, 0.0, 1.0, 0, res);
     slide_active_ = false;
+    spin_ = 0.0;
     guess_valid_ = false;
     if (!ok) {
       copy_state(s_, stack_.back());
@@ -873,6 +882,68 @@ CommandResult Simulator::command(double advance, double rotate, int substeps, do
   s_.drive.inserted = d0.inserted + advance;
   s_.drive.rotated = d0.rotated + rotate;
   return res;
+}
+
+void Simulator::push_guess_inside(int first) {
+  // Push predicted nodes (from node first on) that would lie in a wall back to a small gap
+  // (along the SDF gradient).
+  const int n = m_.n, ns = env_.count();
+  if (ns > 0) {
+    SurfacePoint sp[Environment::kMaxSurfaces];
+    for (int i = first; i < n; ++i) {
+      if (presc_[m_.xdof(i)]) continue;
+      const double r = m_.radius[std::min(i, m_.ne - 1)];
+      Vec3 p = guess_.segment<3>(m_.xdof(i));
+      for (int pass = 0; pass < 3; ++pass) {
+        env_.evaluate(p, true, sp);
+        bool moved = false;
+        for (int c = 0; c < ns; ++c) {
+          const double gap = sp[c].d - r, want = 0.5 * p_.dhat;
+          const double g2 = sp[c].grad.squaredNorm();
+          if (gap < want && g2 > 1e-12) {
+            p += (want - gap) * sp[c].grad / g2;
+            moved = true;
+          }
+        }
+        if (!moved) break;
+      }
+      guess_.segment<3>(m_.xdof(i)) = p;
+    }
+  }
+}
+
+void Simulator::predict_spin(double dphi) {
+  // The wire spun rigidly about itself by dphi: every material frame turns by dphi about its
+  // edge, and the pre-curved distal part (from the first vertex with a rest curvature) turns
+  // rigidly about the tangent there. What a free tip does; Newton corrects for the walls.
+  guess_ = s_.q;
+  guess_valid_ = false;
+  if (m_.closed) return;
+  int v0 = -1;
+  for (int v = 0; v < m_.nv && v0 < 0; ++v)
+    if (std::hypot(m_.k1r[v], m_.k2r[v]) > 1e-3) v0 = v;
+  const int c = v0 >= 0 ? m_.vn[v0] : m_.n;
+  const Vec3 o = s_.q.segment<3>(m_.xdof(std::min(c, m_.n - 1)));
+  const Vec3 axis = v0 >= 0 ? s_.tang[m_.ve[v0]] : Vec3::UnitX();
+  for (int i = c + 1; i < m_.n; ++i)
+    guess_.segment<3>(m_.xdof(i)) = o + rotate_about(s_.q.segment<3>(m_.xdof(i)) - o, axis, dphi);
+  for (int j = 0; j < m_.ne; ++j) {
+    if (m_.node_a(j) < c) {
+      guess_[m_.tdof(j)] += dphi;
+      continue;
+    }
+    // A turned edge: the twist that makes its material frame the turned one, measured from
+    // the reference frame that compute_frames will transport onto the new tangent.
+    const Vec3 tn = (guess_.segment<3>(m_.xdof(m_.node_b(j))) - guess_.segment<3>(m_.xdof(m_.node_a(j)))).normalized();
+    Vec3 a = parallel_transport(s_.a1[j], s_.tang[j], tn);
+    a = (a - a.dot(tn) * tn).normalized();
+    const Vec3 want = rotate_about(s_.a1[j], axis, dphi);
+    guess_[m_.tdof(j)] += signed_angle(a, want, tn);
+  }
+  // (Pushing turned nodes out of the walls, as the slide predictor does, sent Newton to other
+  // equilibria: the tip ended in another branch of the benchmark lumen. An infeasible guess
+  // is dropped instead and Newton starts from the unturned wire.)
+  guess_valid_ = guess_.allFinite();
 }
 
 void Simulator::predict_slide(double ds, double dphi, bool extrapolate) {
@@ -899,30 +970,7 @@ void Simulator::predict_slide(double ds, double dphi, bool extrapolate) {
     guess_.segment<3>(m_.xdof(i)) = a + u * (b - a);
   }
   (void)dphi;  // turning every edge with the base was measured to give no fewer iterations
-  // Push predicted nodes that would slide into a wall back to a small gap (along the SDF gradient).
-  const int ns = env_.count();
-  if (ns > 0) {
-    SurfacePoint sp[Environment::kMaxSurfaces];
-    for (int i = 0; i < n; ++i) {
-      if (presc_[m_.xdof(i)]) continue;
-      const double r = m_.radius[std::min(i, m_.ne - 1)];
-      Vec3 p = guess_.segment<3>(m_.xdof(i));
-      for (int pass = 0; pass < 3; ++pass) {
-        env_.evaluate(p, true, sp);
-        bool moved = false;
-        for (int c = 0; c < ns; ++c) {
-          const double gap = sp[c].d - r, want = 0.5 * p_.dhat;
-          const double g2 = sp[c].grad.squaredNorm();
-          if (gap < want && g2 > 1e-12) {
-            p += (want - gap) * sp[c].grad / g2;
-            moved = true;
-          }
-        }
-        if (!moved) break;
-      }
-      guess_.segment<3>(m_.xdof(i)) = p;
-    }
-  }
+  push_guess_inside(0);
   guess_valid_ = guess_.allFinite();
 }
 

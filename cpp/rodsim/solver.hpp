@@ -27,6 +27,7 @@ struct SimParams {
   int line_search_max = 30;
   int expand_steps = 4;             // an accepted full Newton step may be doubled up to this often (0: never)
   bool predictor = false;           // start drive commands from the slid wire (measured: more iterations)
+  bool spin_predictor = true;       // start rotation commands from the wire spun rigidly about itself
   double max_step = 1e-3;           // cap on any node's position update per Newton iteration [m]
   double dhat = 1e-4;               // barrier activation gap [m]
   double kappa = 100.0;             // barrier stiffness [N/m]
@@ -144,6 +145,8 @@ class Simulator {
   bool finite_state() const;
   void drive_targets(double s_base, double theta_base);
   void predict_slide(double ds, double dphi, bool extrapolate);
+  void predict_spin(double dphi);
+  void push_guess_inside(int first);
 
   RodModel m_;
   SimParams p_;
@@ -180,6 +183,7 @@ class Simulator {
   bool guess_valid_ = false, use_guess_ = false;
   double guess_ds_ = 0, guess_dphi_ = 0, slide_ds_ = 0;
   bool slide_active_ = false;
+  double spin_ = 0.0;  // rotation of the current drive substep when it only rotates
   int n_active_ = 0;  // contact samples inside the barrier zone at the last evaluation
   int n_stick_ = 0, n_slip_ = 0;  // lagged friction contacts sticking / slipping there (debug output)
 };

@@ -132,6 +132,7 @@ class SimParams:
     max_step_mm: float = 1.0  # cap on any node's position update per Newton iteration
     expand_steps: int = 4  # a full Newton step along which the energy still falls steeply is doubled up to this often (0: never)
     predictor: bool = False  # start drive commands from the wire slid along itself (measured slower)
+    spin_predictor: bool = True  # start rotation commands from the wire spun rigidly about itself (free tip: 16 -> 2 iterations)
     dhat_mm: float = 0.1  # contact barrier acts within this gap
     kappa: float = 100.0  # barrier stiffness [N/m]
     penalty: float = 0.0  # > 0: quadratic penalty [N/m] instead of the barrier
@@ -160,6 +161,7 @@ class SimParams:
         p.expand_steps = int(self.expand_steps)
         p.max_step = self.max_step_mm * MM
         p.predictor = bool(self.predictor)
+        p.spin_predictor = bool(self.spin_predictor)
         p.dhat = self.dhat_mm * MM
         p.kappa = float(self.kappa)
         p.penalty = float(self.penalty)
