@@ -1,8 +1,8 @@
 """Soak: random robot commands for the default wire in a branching 2D lumen stay inside, finite and flat in memory.
 
-20,000 commands in CI, 100,000 with GWTOOL_FULL=1; in CI the run also stops after
-GWTOOL_SOAK_SECONDS (default 45 s) of wall time (the count reached is printed: about 19,000 at
-~420 commands/s with the checks on the shared 2-core dev machine). Every command the node positions are checked
+20,000 commands in CI (about 50 s with the checks on the shared 2-core dev machine), 100,000 with
+GWTOOL_FULL=1; GWTOOL_SOAK_SECONDS optionally stops the run early by wall time (the count reached
+is printed and at least MIN_COMMANDS must run). Every command the node positions are checked
 against an independent SDF (scipy distance transform of the mask + exact catheter tube): no node
 may leave the free space by more than 10 % of the wire radius.
 """
@@ -23,8 +23,8 @@ from gwtool.rodsim import Catheter, Command, Device, Lumen2D, Wire
 
 FULL = os.environ.get("GWTOOL_FULL") == "1"
 N_COMMANDS = int(os.environ.get("GWTOOL_SOAK_COMMANDS", 100_000 if FULL else 20_000))
-TIME_BUDGET_S = float(os.environ.get("GWTOOL_SOAK_SECONDS", "inf" if FULL else "45"))
-MIN_COMMANDS = 300
+TIME_BUDGET_S = float(os.environ.get("GWTOOL_SOAK_SECONDS", "inf"))
+MIN_COMMANDS = N_COMMANDS if TIME_BUDGET_S == float("inf") else 300
 MAX_INSERTED_MM = 60.0
 
 
