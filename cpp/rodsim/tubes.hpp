@@ -14,12 +14,6 @@ struct TubeSegment {
   double ra, rb;
 };
 
-struct TubeSample {
-  double value;
-  Vec3 grad;
-  Mat3 hess;
-};
-
 class TubeSet {
  public:
   static constexpr double kFar = -1.0;  // value reported far from every tube (1 m outside)
@@ -86,17 +80,6 @@ class TubeSet {
       P -= sd.axis * sd.axis.transpose();
     }
     hess = -P / rho;
-  }
-
-  // Value, and if want_derivs also gradient and Hessian of the active (maximal) tube.
-  TubeSample eval(const Vec3& p, bool want_derivs) const {
-    TubeSample out;
-    const Hit h = nearest(p);
-    out.value = h.value;
-    out.grad.setZero();
-    out.hess.setZero();
-    if (h.seg >= 0 && want_derivs) derivs(p, h, out.grad, out.hess);
-    return out;
   }
 
  private:
