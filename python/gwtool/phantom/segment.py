@@ -1,6 +1,12 @@
-"""Lumen segmentation of a phantom photo, angiogram-like image or mask.
+"""Lumen segmentation of a phantom photo, angiogram-like image or mask: the method choice and the threshold method.
 
-Pipeline: pick the colour channel with the best vessel/background separation, decide the
+`segment_lumen` picks the method: `threshold` (below) for clean two-level images such as masks and
+rendered or evenly lit phantom photos, `vesselness` (segment_vesselness.py) for real images. `auto`
+uses vesselness for images with a field of view (circular or vignetted), when a vessel size prior
+is given, or when the threshold finds no vessel; otherwise threshold, which is the more accurate
+on two-level images (benchmarks/import_quality.py measures both).
+
+Threshold pipeline: pick the colour channel with the best vessel/background separation, decide the
 polarity (vessels darker or brighter than the background), divide out the uneven illumination
 with a background estimated by normalised convolution over non-vessel pixels, hysteresis
 threshold at Otsu's level (an adaptive threshold, since the background is flattened), clean up
@@ -15,6 +21,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from gwtool.errors import GwtoolError
+from gwtool.phantom.fov import wide_blur
 
 
 WORK_SIDE = 1024  # illumination is smooth: estimate it on at most this many px a side
@@ -25,6 +32,8 @@ class SegmentParams:
     """Segmentation knobs; defaults suit phone/camera photos of acrylic trainers and clean masks."""
 
     polarity: str = "auto"  # auto | dark (vessels darker than background) | bright
+    method: str = "auto"  # auto | threshold | vesselness (see the module docstring)
+    radius_px: tuple[float, float] | None = None  # expected vessel radii for vesselness (None: from the image size)
     smooth_sigma_px: float = 1.0
     background_sigma_frac: float = 1 / 12  # illumination scale as a fraction of the larger side
     closing_frac: float = 1 / 30  # closing radius for the first background, as a fraction of the larger side
@@ -42,6 +51,9 @@ class Segmentation:
     polarity: str
     channel: str
     warnings: list[str] = field(default_factory=list)
+    notes: list[str] = field(default_factory=list)
+    method: str = "threshold"
+    fov: np.ndarray | None = None  # field of view (H, W) bool where one was found
 
 
 def _otsu(x: np.ndarray) -> float:
@@ -55,7 +67,7 @@ def _polarity(g: np.ndarray, sigma: float) -> str:
     import cv2
     from scipy.stats import skew
 
-    d = g - _wide_blur(g, sigma)
+    d = g - wide_blur(g, sigma)
     return "dark" if skew(d.ravel()) < 0 else "bright"
 
 
@@ -76,18 +88,6 @@ def _closing_background(g: np.ndarray, frac: float) -> np.ndarray:
     return cv2.resize(bg, (w, h), interpolation=cv2.INTER_LINEAR) if f > 1 else bg
 
 
-def _wide_blur(x: np.ndarray, sigma: float) -> np.ndarray:
-    """Gaussian blur with a large sigma, computed on a copy shrunk by ~sigma/4 (the result is that smooth)."""
-    import cv2
-
-    q = max(1, int(sigma // 4))
-    if q == 1:
-        return cv2.GaussianBlur(x, (0, 0), sigma)
-    h, w = x.shape
-    small = cv2.resize(x, (max(1, w // q), max(1, h // q)), interpolation=cv2.INTER_AREA)
-    return cv2.resize(cv2.GaussianBlur(small, (0, 0), sigma / q), (w, h), interpolation=cv2.INTER_LINEAR)
-
-
 def _background(g: np.ndarray, sigma: float, closing_frac: float) -> np.ndarray:
     """Illumination under dark vessels, so that 1 - image / background is the vessel contrast in [0, 1].
 
@@ -103,7 +103,7 @@ def _background(g: np.ndarray, sigma: float, closing_frac: float) -> np.ndarray:
             return bg
         fg = s > _otsu(s)
         w = (~cv2.dilate(fg.astype(np.uint8), np.ones((5, 5), np.uint8)).astype(bool)).astype(np.float32)
-        num, den = _wide_blur(g * w, sigma), _wide_blur(w, sigma)
+        num, den = wide_blur(g * w, sigma), wide_blur(w, sigma)
         fill = float(np.median(g[w > 0])) if w.any() else 1.0
         bg = np.maximum(np.where(den > 1e-3, num / np.maximum(den, 1e-3), fill), 1e-3)
     return bg
@@ -119,19 +119,48 @@ def _separation(s: np.ndarray) -> float:
     return float(wa * wb * (a.mean() - b.mean()) ** 2 / max(s.var(), 1e-12))
 
 
+METHODS = ("auto", "threshold", "vesselness")
+
+
 def segment_lumen(image: np.ndarray, entry_px: tuple[float, float] | None = None,
                   params: SegmentParams | None = None, path: object = None) -> Segmentation:
     """Binary lumen of the vessel tree containing `entry_px` (or the largest tree) in `image` (float [0,1])."""
+    from gwtool.phantom.fov import field_of_view
+    from gwtool.phantom.segment_vesselness import segment_vessels
+
+    p = params or SegmentParams()
+    if p.polarity not in ("auto", "dark", "bright"):
+        raise GwtoolError(f"polarity must be auto, dark or bright, not {p.polarity!r}", path)
+    if p.method not in METHODS:
+        raise GwtoolError(f"method must be {', '.join(METHODS)}, not {p.method!r}", path)
+    if float(np.nanmax(image) - np.nanmin(image)) < 0.02:
+        raise GwtoolError("image is empty or uniform (no contrast)", path)
+    if p.method == "vesselness":
+        return segment_vessels(image, entry_px, p, path)
+    if p.method == "auto":
+        grey = image if image.ndim == 2 else image.mean(axis=2)
+        if p.radius_px is not None or field_of_view(grey) is not None:
+            return segment_vessels(image, entry_px, p, path)
+    try:
+        return segment_threshold(image, entry_px, p, path)
+    except GwtoolError as exc:
+        if p.method == "threshold" or "no vessel found" not in str(exc):
+            raise
+        try:
+            seg = segment_vessels(image, entry_px, p, path)
+        except GwtoolError:
+            raise exc from None
+        seg.notes.append("the threshold method found no vessel: segmented by vesselness")
+        return seg
+
+
+def segment_threshold(image: np.ndarray, entry_px, p: SegmentParams, path: object) -> Segmentation:
+    """The threshold pipeline of the module docstring."""
     import cv2
     from scipy import ndimage as ndi
     from skimage.filters import apply_hysteresis_threshold
     from skimage.morphology import remove_small_holes, remove_small_objects
 
-    p = params or SegmentParams()
-    if p.polarity not in ("auto", "dark", "bright"):
-        raise GwtoolError(f"polarity must be auto, dark or bright, not {p.polarity!r}", path)
-    if float(np.nanmax(image) - np.nanmin(image)) < 0.02:
-        raise GwtoolError("image is empty or uniform (no contrast)", path)
     h, w = image.shape[:2]
     # Illumination, polarity and channel are decided on a working copy of at most WORK_SIDE px.
     f = max(1, int(np.ceil(max(h, w) / WORK_SIDE)))
