@@ -20,6 +20,18 @@ def _parse_xy(text: str | None, opt: str) -> tuple[float, float] | None:
     return x, y
 
 
+def _parse_numbers(text: str | None, opt: str, count: int, what: str) -> tuple[float, ...] | None:
+    if text is None:
+        return None
+    try:
+        vals = tuple(float(v) for v in text.split(","))
+    except ValueError:
+        vals = ()
+    if len(vals) != count:
+        raise GwtoolError(f"{opt} must be {what}, not {text!r}")
+    return vals
+
+
 def _summary(ph, title: str) -> None:
     from rich.console import Console
     from rich.table import Table
@@ -46,12 +58,20 @@ def register(app: typer.Typer, phantom_app: typer.Typer, demo_app: typer.Typer, 
 
     @phantom_app.command("import")
     def import_cmd(
-        image: Path = typer.Argument(..., help="photo, angiogram-like image or mask (png/jpg/tif/bmp)"),
+        image: Path = typer.Argument(..., help="photo, angiogram or mask (png/jpg/tif/bmp), DICOM angiogram (.dcm) "
+                                               "or surface model (.stl/.obj/.ply/.vtp)"),
         out: Optional[Path] = typer.Option(None, "-o", "--out", help="output folder (default ./<image stem>)"),
-        entry: Optional[str] = typer.Option(None, "--entry", help="ostium X,Y in pixels (default: found)"),
+        entry: Optional[str] = typer.Option(None, "--entry", help="ostium X,Y in pixels, or X,Y,Z in mm for a surface "
+                                                                  "model (default: found)"),
         scale: Optional[float] = typer.Option(None, "--scale", help="mm per pixel (default 0.25, with a warning)"),
         polarity: str = typer.Option("auto", "--polarity", help="auto | dark | bright vessels"),
         name: Optional[str] = typer.Option(None, "--name", help="phantom name (default: image stem)"),
+        method: str = typer.Option("auto", "--method", help="auto | vesselness (real images) | threshold (masks, "
+                                                            "clean photos)"),
+        vessel_mm: Optional[str] = typer.Option(None, "--vessel-mm", help="expected lumen diameters MIN,MAX in mm "
+                                                                          "(vesselness scales, with --scale)"),
+        roi: Optional[str] = typer.Option(None, "--roi", help="region of interest X,Y,W,H in pixels"),
+        frame: Optional[int] = typer.Option(None, "--frame", help="DICOM frame (default: peak opacification)"),
     ) -> None:
         """Segment IMAGE, build the centreline phantom and write DIR/phantom.yaml, mask.png, preview.png."""
         from gwtool.phantom import import_image
@@ -59,8 +79,13 @@ def register(app: typer.Typer, phantom_app: typer.Typer, demo_app: typer.Typer, 
 
         with Progress(transient=True) as prog:
             prog.add_task(f"importing {image.name}", total=None)
-            ph = import_image(image, out, entry_px=_parse_xy(entry, "--entry"), mm_per_px=scale,
-                              polarity=polarity, name=name)
+            from gwtool.phantom.mesh_import import MESH_SUFFIXES
+
+            at = (_parse_numbers(entry, "--entry", 3, "X,Y,Z in mm for a surface model")
+                  if image.suffix.lower() in MESH_SUFFIXES else _parse_xy(entry, "--entry"))
+            ph = import_image(image, out, entry_px=at, mm_per_px=scale, polarity=polarity, name=name, method=method,
+                              vessel_mm=_parse_numbers(vessel_mm, "--vessel-mm", 2, "MIN,MAX in mm"),
+                              roi=_parse_numbers(roi, "--roi", 4, "X,Y,W,H in pixels"), frame=frame)
         _summary(ph, f"{ph.id} -> {ph.folder}")
 
     @phantom_app.command("build")

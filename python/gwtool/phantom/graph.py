@@ -32,9 +32,10 @@ def radius_field(mask: np.ndarray) -> np.ndarray:
 
 
 def _sample(field: np.ndarray, xy: np.ndarray) -> np.ndarray:
+    """Field values at points given as (x, y[, z]) (the reverse of the array's index order)."""
     from scipy import ndimage as ndi
 
-    return ndi.map_coordinates(field, [xy[:, 1], xy[:, 0]], order=1, mode="nearest")
+    return ndi.map_coordinates(field, xy[:, ::-1].T, order=1, mode="nearest")
 
 
 def oriented_polyline(g: nx.Graph, u, v) -> np.ndarray:
@@ -97,7 +98,7 @@ def centreline_graph(mask: np.ndarray, radius: np.ndarray | None = None, params:
     for i in range(sk.n_paths):
         idx = sk.path(i)
         rc = sk.path_coordinates(i)
-        poly = np.column_stack([rc[:, 1], rc[:, 0]]).astype(float)
+        poly = rc[:, ::-1].astype(float)  # (x, y[, z]): a 3D volume works the same way
         for node in (idx[0], idx[-1]):
             if node not in g:
                 g.add_node(int(node), xy=poly[0] if node == idx[0] else poly[-1])
@@ -135,7 +136,7 @@ def centreline_graph(mask: np.ndarray, radius: np.ndarray | None = None, params:
         poly[0], poly[-1] = g.nodes[u]["xy"], g.nodes[v]["xy"]
         if len(poly) > 4:
             sig = min(p.smooth_sigma_px, len(poly) / 6)
-            sm = np.column_stack([gaussian_filter1d(poly[:, k], sig, mode="nearest") for k in range(2)])
+            sm = np.column_stack([gaussian_filter1d(poly[:, k], sig, mode="nearest") for k in range(poly.shape[1])])
             # keep the ends on their nodes, blending the smoothing in over a few px
             wgt = np.clip(np.minimum(np.arange(len(poly)), np.arange(len(poly))[::-1]) / (2 * sig), 0, 1)[:, None]
             poly = poly * (1 - wgt) + sm * wgt
@@ -161,7 +162,7 @@ def resample_polyline(poly: np.ndarray, step: float) -> np.ndarray:
         return poly[[0, -1]].astype(float) if len(poly) > 1 else poly.astype(float)
     n = max(2, int(round(s[-1] / step)) + 1)
     si = np.linspace(0.0, s[-1], n)
-    return np.column_stack([np.interp(si, s, poly[:, 0]), np.interp(si, s, poly[:, 1])])
+    return np.column_stack([np.interp(si, s, poly[:, k]) for k in range(poly.shape[1])])
 
 
 def split_at(g: nx.Graph, xy: np.ndarray) -> int:

@@ -39,7 +39,7 @@ def direction_along(poly: np.ndarray, reach: float, from_end: bool = False) -> n
     if from_end:
         d = -d
     n = np.linalg.norm(d)
-    return d / n if n > 0 else np.array([1.0, 0.0])
+    return d / n if n > 0 else np.eye(len(d))[0]
 
 
 def nearest_end(g: nx.Graph, xy: np.ndarray) -> int:
