@@ -75,11 +75,18 @@ def pick_channel_and_polarity(channels: dict[str, np.ndarray], fov: np.ndarray |
 
 
 def lumen_from_centrelines(s: np.ndarray, cl: np.ndarray, radius_of_cl: np.ndarray, where: np.ndarray) -> np.ndarray:
-    """Pixels within reach of a centreline whose contrast is at least half that of their nearest centreline point."""
+    """Pixels within reach of a centreline whose contrast is at least half that of their nearest centreline point.
+
+    Centreline pixels at under half the contrast of the strongest centreline within a few radii are
+    dropped first: the ridge running on past a vessel's end, and noise ridges touching a vessel.
+    """
     import cv2
     from scipy import ndimage as ndi
 
     s1 = cv2.GaussianBlur(s, (0, 0), 0.7)
+    reach = int(np.ceil(2.0 * float(radius_of_cl[cl].max(initial=1.0)))) + 1
+    strongest = ndi.maximum_filter(np.where(cl, s1, 0.0), size=2 * reach + 1)
+    cl = cl & (s1 >= 0.5 * strongest)
     dist, (iy, ix) = ndi.distance_transform_edt(~cl, return_indices=True)
     c_loc = s1[iy, ix]
     mask = (s1 >= 0.5 * c_loc) & (c_loc > 0) & (dist <= 2.0 * radius_of_cl[iy, ix] + 2.0) & where

@@ -71,8 +71,21 @@ def orient_tree(g: nx.Graph, entry: int) -> tuple[nx.DiGraph, list[Vessel], list
     sub = g.subgraph(comp)
     tree_edges = list(nx.bfs_edges(sub, entry))
     if len(tree_edges) < sub.number_of_edges():
-        warnings.append(f"centreline has {sub.number_of_edges() - len(tree_edges)} loop(s); "
-                        f"kept a spanning tree from the entry")
+        kept = set(map(frozenset, tree_edges))
+        cut = [(u, v) for u, v in sub.edges if frozenset((u, v)) not in kept]
+        at = ", ".join(f"({np.mean([g.nodes[u]['xy'][0], g.nodes[v]['xy'][0]]):.0f}, "
+                       f"{np.mean([g.nodes[u]['xy'][1], g.nodes[v]['xy'][1]]):.0f})" for u, v in cut[:5])
+        warnings.append(f"centreline has {len(cut)} loop(s) (vessels crossing or joining); kept a spanning tree "
+                        f"from the entry, cut near {at}{' ...' if len(cut) > 5 else ''}")
+    # A crossing in projection: a 4-way junction, or two branch points closer than the vessels are wide.
+    crossings = [np.asarray(g.nodes[n]["xy"]) for n in sub if sub.degree(n) >= 4]
+    crossings += [(np.asarray(g.nodes[u]["xy"]) + g.nodes[v]["xy"]) / 2 for u, v in sub.edges
+                  if sub.degree(u) == 3 and sub.degree(v) == 3
+                  and g.edges[u, v]["length_px"] < 2.5 * max(g.nodes[u]["radius"], g.nodes[v]["radius"])]
+    if crossings:
+        at = ", ".join(f"({c[0]:.0f}, {c[1]:.0f})" for c in crossings[:5])
+        warnings.append(f"{len(crossings)} likely vessel crossing(s) (4-way junctions) at {at}: kept as branch points "
+                        f"of the tree from the entry; check preview.png that the main vessel goes straight through")
     t = nx.DiGraph()
     for n in comp:
         t.add_node(n, xy=np.asarray(g.nodes[n]["xy"], float), radius=float(g.nodes[n]["radius"]))
