@@ -63,25 +63,35 @@ def _spacing(ds) -> tuple[float | None, str]:
     return float(np.mean(ips)), "ImagerPixelSpacing (detector plane, not corrected for magnification)"
 
 
-def _to_unit(frame: np.ndarray, ds) -> np.ndarray:
-    """Modality LUT, MONOCHROME1 inverted, colour to grey, robust 0.5-99.5 % range to [0, 1]."""
+def _modality(frame: np.ndarray, ds) -> np.ndarray:
+    """Modality LUT applied, colour to grey, MONOCHROME1 inverted (so vessels are dark as in MONOCHROME2)."""
     from pydicom.pixels import apply_modality_lut
 
-    a = apply_modality_lut(np.asarray(frame), ds).astype(np.float32)
+    stored = np.asarray(frame)
+    if str(ds.get("PhotometricInterpretation", "")).upper() == "MONOCHROME1" and stored.dtype.kind in "ui":
+        bits = int(ds.get("BitsStored", 8 * stored.dtype.itemsize))
+        top = (1 << (bits - 1)) - 1 if stored.dtype.kind == "i" else (1 << bits) - 1
+        stored = top - stored  # the same inversion for every frame, so frames stay comparable
+    a = apply_modality_lut(stored, ds).astype(np.float32)
     if a.ndim == 3:
         a = a[..., :3] @ np.array([0.299, 0.587, 0.114], np.float32)
-    if str(ds.get("PhotometricInterpretation", "")).upper() == "MONOCHROME1":
-        a = -a
+    return a
+
+
+def _to_unit(a: np.ndarray) -> np.ndarray:
+    """Robust 0.5-99.5 % range to [0, 1]."""
     lo, hi = np.percentile(a, [0.5, 99.5])
     return np.clip((a - lo) / max(hi - lo, 1e-6), 0.0, 1.0)
 
 
-def _dark_detail(img: np.ndarray) -> float:
-    """Mass of dark structures thinner than ~1/20 of the frame (a black top-hat on a shrunk copy)."""
+def _dark_detail(a: np.ndarray) -> float:
+    """Dark structures thinner than ~1/20 of the frame, relative to its brightness (black top-hat of a
+    smoothed, shrunk copy; the smoothing keeps noise from scoring)."""
     import cv2
 
-    f = max(1.0, max(img.shape) / PEAK_SIDE)
-    small = cv2.resize(img, (max(1, int(img.shape[1] / f)), max(1, int(img.shape[0] / f))), interpolation=cv2.INTER_AREA)
+    f = max(1.0, max(a.shape) / PEAK_SIDE)
+    small = cv2.resize(a, (max(1, int(a.shape[1] / f)), max(1, int(a.shape[0] / f))), interpolation=cv2.INTER_AREA)
+    small = cv2.GaussianBlur(small / max(float(np.median(small)), 1e-6), (0, 0), 1.5)
     r = max(2, max(small.shape) // 40)
     k = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * r + 1, 2 * r + 1))
     return float(cv2.morphologyEx(small, cv2.MORPH_BLACKHAT, k).sum())
@@ -124,15 +134,16 @@ def read_dicom(path: str | Path, frame: int | None = None) -> DicomFrame:
     try:
         if frame is not None or n == 1:
             k = frame or 0
-            img = _to_unit(pixel_array(full, index=k if n > 1 else None), full)
+            img = _to_unit(_modality(pixel_array(full, index=k if n > 1 else None), full))
         else:
             best = None
             for i, fr in enumerate(iter_pixels(full)):
-                u = _to_unit(fr, full)
-                score = _dark_detail(u)
+                a = _modality(fr, full)
+                score = _dark_detail(a)
                 if best is None or score > best[0]:
-                    best = (score, i, u)
-            _, k, img = best
+                    best = (score, i, a)
+            _, k, a = best
+            img = _to_unit(a)
             notes.append(f"frame {k} of {n} chosen (peak opacification); pass --frame N to choose another")
     except GwtoolError:
         raise
