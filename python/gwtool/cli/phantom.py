@@ -59,7 +59,7 @@ def register(app: typer.Typer, phantom_app: typer.Typer, demo_app: typer.Typer, 
     @phantom_app.command("import")
     def import_cmd(
         image: Path = typer.Argument(..., help="photo, angiogram or mask (png/jpg/tif/bmp), DICOM angiogram (.dcm) "
-                                               "or surface model (.stl/.obj/.ply/.vtp)"),
+                                               "or surface model (.stl/.obj/.ply/.vtk/.vtu/.vtp)"),
         out: Optional[Path] = typer.Option(None, "-o", "--out", help="output folder (default ./<image stem>)"),
         entry: Optional[str] = typer.Option(None, "--entry", help="ostium X,Y in pixels, or X,Y,Z in mm for a surface "
                                                                   "model (default: found)"),

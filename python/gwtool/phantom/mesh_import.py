@@ -1,4 +1,4 @@
-"""Surface models of vessel trees (.stl/.obj/.ply via trimesh, .vtp via meshio) -> centreline tubes with radii.
+"""Surface models of vessel trees (.stl/.obj/.ply via trimesh, .vtk/.vtu via meshio, .vtp via vtk) -> tubes with radii.
 
 The closed surface (open inlets and outlets are capped first) is voxelised and filled, its
 skeleton (scikit-image, 3D) becomes the centreline graph of graph.py (skan paths, spur pruning,
@@ -15,7 +15,7 @@ import numpy as np
 
 from gwtool.errors import GwtoolError
 
-MESH_SUFFIXES = (".stl", ".obj", ".ply", ".vtp")
+MESH_SUFFIXES = (".stl", ".obj", ".ply", ".vtk", ".vtu", ".vtp")
 
 
 @dataclass
@@ -48,6 +48,8 @@ def load_mesh(path: Path, p: MeshImportParams):
         raise GwtoolError("no such surface model file", path)
     try:
         if path.suffix.lower() == ".vtp":
+            mesh = _read_vtp(path)
+        elif path.suffix.lower() in (".vtk", ".vtu"):
             import meshio
 
             m = meshio.read(path)
@@ -55,6 +57,8 @@ def load_mesh(path: Path, p: MeshImportParams):
             mesh = trimesh.Trimesh(m.points[:, :3], np.vstack(tri) if tri else np.zeros((0, 3), int), process=True)
         else:
             mesh = trimesh.load(path, force="mesh", process=True)
+    except GwtoolError:
+        raise
     except Exception as exc:  # the readers raise many types on malformed files
         raise GwtoolError(f"cannot read the surface model ({type(exc).__name__})", path) from None
     if not isinstance(mesh, trimesh.Trimesh) or len(mesh.faces) == 0:
@@ -67,6 +71,27 @@ def load_mesh(path: Path, p: MeshImportParams):
     if not 0 < ext <= p.max_extent_mm:
         raise GwtoolError(f"surface model spans {ext:g} mm (units are mm; at most {p.max_extent_mm:g})", path)
     return mesh
+
+
+def _read_vtp(path: Path):
+    """VTK XML PolyData through the vtk package (optional: `pip install vtk`), triangulated."""
+    import trimesh
+
+    try:
+        import vtk
+        from vtk.util.numpy_support import vtk_to_numpy
+    except ImportError:
+        raise GwtoolError("reading .vtp needs the vtk package (pip install vtk), or save the model as .stl", path) from None
+    reader = vtk.vtkXMLPolyDataReader()
+    reader.SetFileName(str(path))
+    tri = vtk.vtkTriangleFilter()
+    tri.SetInputConnection(reader.GetOutputPort())
+    tri.Update()
+    poly = tri.GetOutput()
+    if poly.GetNumberOfPoints() == 0:
+        raise GwtoolError("surface model has no triangles", path)
+    faces = vtk_to_numpy(poly.GetPolys().GetConnectivityArray()).reshape(-1, 3)
+    return trimesh.Trimesh(vtk_to_numpy(poly.GetPoints().GetData()), faces, process=True)
 
 
 def cap_open_ends(mesh) -> int:
@@ -161,7 +186,9 @@ def mesh_tube_tree(path: str | Path, entry_mm=None, p: MeshImportParams | None =
             raise GwtoolError(f"entry ({', '.join(f'{v:g}' for v in entry_mm)}) is {d:.1f} mm from the nearest "
                               f"vessel end; give a point at an open end (the ostium)", path)
     else:
-        entry = max(ends, key=lambda n: g.nodes[n]["radius"])
+        # the widest vessel at its end: the median radius of the end's edge (the end node's own radius
+        # depends on the shape of the cap)
+        entry = max(ends, key=lambda n: float(np.median(g.edges[n, next(iter(g.neighbors(n)))]["radii"])))
         x = world(g.nodes[entry]["xy"])
         notes.append(f"ostium found at ({x[0]:.1f}, {x[1]:.1f}, {x[2]:.1f}) mm (the widest vessel end); "
                      f"pass --entry X,Y,Z to choose another")
