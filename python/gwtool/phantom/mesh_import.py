@@ -26,6 +26,7 @@ class MeshImportParams:
     max_voxels: int = 6_000_000
     max_faces: int = 2_000_000
     max_extent_mm: float = 2000.0
+    min_extent_mm: float = 2.0
 
 
 @dataclass
@@ -68,8 +69,9 @@ def load_mesh(path: Path, p: MeshImportParams):
     if not np.isfinite(mesh.vertices).all():
         raise GwtoolError("surface model has non-finite vertex coordinates", path)
     ext = float(np.ptp(mesh.vertices, axis=0).max())
-    if not 0 < ext <= p.max_extent_mm:
-        raise GwtoolError(f"surface model spans {ext:g} mm (units are mm; at most {p.max_extent_mm:g})", path)
+    if not p.min_extent_mm <= ext <= p.max_extent_mm:
+        raise GwtoolError(f"surface model spans {ext:g} mm (units are mm; {p.min_extent_mm:g} to "
+                          f"{p.max_extent_mm:g} mm)", path)
     return mesh
 
 
@@ -166,8 +168,11 @@ def mesh_tube_tree(path: str | Path, entry_mm=None, p: MeshImportParams | None =
     if not mesh.is_watertight:
         raise GwtoolError("surface model is not closed even after capping its open ends (holes or "
                           "self-intersections); repair it (e.g. in MeshLab) and try again", path)
-    pitch = _pitch(mesh, p, path)
-    vol, origin = voxelise(mesh, pitch)
+    try:
+        pitch = _pitch(mesh, p, path)
+        vol, origin = voxelise(mesh, pitch)
+    except ValueError as exc:  # trimesh's subdivision gives up on degenerate surfaces
+        raise GwtoolError(f"cannot voxelise the surface model ({exc})", path) from None
     radius = np.maximum(ndi.distance_transform_edt(vol) - 0.5, 0.0)  # voxels, like graph.radius_field
     g = centreline_graph(vol, radius, GraphParams(smooth_sigma_px=2.0))
     if g.number_of_edges() == 0:
