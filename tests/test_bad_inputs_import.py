@@ -21,21 +21,10 @@ def _good_png(tmp_path):
 
 
 def _dicom(tmp_path, frames=3, rows=96):
-    from pydicom.dataset import Dataset, FileMetaDataset
-    from pydicom.uid import ExplicitVRLittleEndian, XRayAngiographicImageStorage, generate_uid
+    from test_phantom_dicom import write_xa
 
-    meta = FileMetaDataset()
-    meta.MediaStorageSOPClassUID, meta.MediaStorageSOPInstanceUID = XRayAngiographicImageStorage, generate_uid()
-    meta.TransferSyntaxUID = ExplicitVRLittleEndian
-    ds = Dataset()
-    ds.file_meta = meta
-    ds.SOPClassUID, ds.SOPInstanceUID = meta.MediaStorageSOPClassUID, meta.MediaStorageSOPInstanceUID
-    ds.Modality, ds.Rows, ds.Columns, ds.NumberOfFrames = "XA", rows, rows, frames
-    ds.SamplesPerPixel, ds.BitsAllocated, ds.BitsStored, ds.HighBit, ds.PixelRepresentation = 1, 16, 12, 11, 0
-    ds.PhotometricInterpretation = "MONOCHROME2"
-    ds.PixelData = np.full((frames, rows, rows), 2000, np.uint16).tobytes()
     path = tmp_path / "run.dcm"
-    ds.save_as(path, enforce_file_format=True)
+    write_xa(path, np.full((frames, rows, rows), 2000, np.uint16))
     return path
 
 
