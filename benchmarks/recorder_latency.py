@@ -57,7 +57,8 @@ def main() -> None:
         conn = http.client.HTTPConnection(host, port, timeout=30)
 
         def post(path: str, body: dict | None = None) -> dict:
-            conn.request("POST", path, json.dumps(body or {}), {"Content-Type": "application/json"})
+            conn.request("POST", path, json.dumps(body or {}), {"Content-Type": "application/json",
+                                                                 **server.client_headers()})
             return json.loads(conn.getresponse().read())
 
         post("/api/start")

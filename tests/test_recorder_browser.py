@@ -1,9 +1,12 @@
 """The recorder page in a real browser: headless Debian chromium via selenium presses keys and buttons,
-the view changes, episodes end and are written, abort and finish work."""
+the view changes, episodes end and are written, abort and finish work; another web site's page cannot
+drive it (cross-site form POST and fetch) and neither can a DNS-rebinding host name."""
 
 from __future__ import annotations
 
 import shutil
+import threading
+from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 
 import numpy as np
 import pytest
@@ -25,6 +28,8 @@ pytestmark = [
 ]
 
 MAX_STEPS = 6
+ATTACKER = "attacker.test"
+REBIND = "rebind.test"
 
 
 @pytest.fixture(scope="module")
@@ -44,7 +49,10 @@ def driver():
 
     opts = webdriver.ChromeOptions()
     opts.binary_location = CHROMIUM
-    for arg in ("--headless=new", "--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage", "--window-size=1400,1000"):
+    for arg in ("--headless=new", "--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage", "--window-size=1400,1000",
+                # foreign host names that resolve to this machine: an attacker's site, a DNS-rebinding name
+                f"--host-resolver-rules=MAP {ATTACKER} 127.0.0.1, MAP {REBIND} 127.0.0.1",
+                "--disable-features=HttpsUpgrades"):
         opts.add_argument(arg)
     d = webdriver.Chrome(options=opts, service=Service(CHROMEDRIVER))
     yield d
@@ -146,3 +154,74 @@ def test_page_shows_both_views_and_progress(served, driver):
     assert size[4] >= 4 * 84  # the focus window is shown scaled up
     progress = driver.find_element("id", "progress").text
     assert "prox-main: 0 / 1" in progress and "prox-side: 0 / 1" in progress
+
+
+# ---- other web pages ----------------------------------------------------------------------------
+ATTACK_PAGE = """<!doctype html><title>cute cats</title>
+<form id="f" method="POST" action="{api}start" enctype="text/plain"><input name='{{"x":"' value='"}}'></form>
+<script>
+(async () => {{
+  // what the hostile test did: blind cross-site POSTs (no-cors needs no preflight), then a form POST
+  for (const [op, body] of [["start", "{{}}"], ["command", '{{"action":"forward"}}'], ["command", '{{"action":"rotate"}}']]) {{
+    try {{ await fetch("{api}" + op, {{method: "POST", mode: "no-cors", body}}); }} catch (e) {{}}
+  }}
+  document.getElementById("f").submit();
+}})();
+</script>"""
+
+
+@pytest.fixture()
+def attacker_site(served):
+    """A page on another site (attacker.test, resolved to this machine) aimed at the recorder."""
+    _, server = served
+    page = ATTACK_PAGE.format(api=server.url + "api/").encode()
+
+    class Handler(BaseHTTPRequestHandler):
+        def do_GET(self):
+            self.send_response(200)
+            self.send_header("Content-Type", "text/html")
+            self.send_header("Content-Length", str(len(page)))
+            self.end_headers()
+            self.wfile.write(page)
+
+        def log_message(self, *args):
+            pass
+
+    site = ThreadingHTTPServer(("127.0.0.1", 0), Handler)
+    threading.Thread(target=site.serve_forever, daemon=True).start()
+    yield f"http://{ATTACKER}:{site.server_address[1]}/"
+    site.shutdown()
+    site.server_close()
+
+
+def test_another_site_cannot_drive_the_recorder(served, attacker_site, driver):
+    session, server = served
+    driver.get(attacker_site)
+    # the form POST navigates to the recorder's answer: the refusal, not a started episode
+    _wait(driver, lambda d: d.current_url.startswith(server.url) and "cross-origin request refused" in
+          d.find_element("tag name", "body").text)
+    assert server.refused == 4  # 3 fetches + the form
+    assert not session.running and session.state()["step"] == 0 and session.state()["status"] == "ready"
+    assert not session.out_dir.exists()
+    # the recorder's own page in the same browser still drives it (its Origin and token pass)
+    driver.get(server.url)
+    _wait(driver, lambda d: _text(d, "status") == "ready")
+    driver.find_element("id", "btn-start").click()
+    _wait(driver, lambda d: _text(d, "status") == "running")
+    assert server.refused == 4
+
+
+def test_dns_rebinding_host_is_refused(served, driver):
+    session, server = served
+    port = server.server_address[1]
+    rebound = f"http://{REBIND}:{port}/"  # a site whose name now resolves to 127.0.0.1: same origin as its page
+    driver.get(rebound)
+    body = driver.find_element("tag name", "body").text
+    assert "is not this recorder's address" in body and server.token not in driver.page_source
+    status = driver.execute_async_script(
+        "const done = arguments[arguments.length - 1];"
+        "fetch('/api/start', {method: 'POST', body: '{}'}).then(r => done(r.status), e => done(String(e)));")
+    assert status == 403
+    assert not session.running and server.refused >= 2  # the page (and its favicon), the POST
+    driver.get(server.url)
+    _wait(driver, lambda d: _text(d, "status") == "ready")

@@ -49,10 +49,12 @@ def served(env, tmp_path):
     server.stop()
 
 
-def _call(server, path, body=None, method=None):
+def _call(server, path, body=None, method=None, headers=None):
+    """A request as the recorder page sends it (its Origin and session token), `headers` overriding."""
     data = None if body is None and method != "POST" else json.dumps(body or {}).encode()
+    sent = {"Content-Type": "application/json", **server.client_headers(), **(headers or {})}
     req = urllib.request.Request(server.url + path.lstrip("/"), data=data, method=method or ("POST" if data else "GET"),
-                                 headers={"Content-Type": "application/json"})
+                                 headers={k: v for k, v in sent.items() if v is not None})
     try:
         with urllib.request.urlopen(req, timeout=30) as res:
             return res.status, res.headers.get("Content-Type"), res.read()
@@ -63,6 +65,13 @@ def _call(server, path, body=None, method=None):
 def _json(server, path, body=None, method=None):
     status, _, raw = _call(server, path, body, method)
     return status, json.loads(raw)
+
+
+def page_headers(url: str) -> dict[str, str]:
+    """What the recorder page at `url` sends with each POST: its Origin and the token embedded in it."""
+    with urllib.request.urlopen(url, timeout=30) as res:
+        token = re.search(r'name="gwtool-token" content="([^"]+)"', res.read().decode()).group(1)
+    return {"Origin": url.rstrip("/"), "X-Gwtool-Token": token}
 
 
 def _png(data_url_or_bytes) -> np.ndarray:
@@ -127,7 +136,8 @@ def test_api_rejects_bad_requests(served):
     assert status == 400 and "unknown action" in st["error"]
     status, _, raw = _call(server, "/api/command", method="POST")
     assert status == 400
-    req = urllib.request.Request(server.url + "api/command", data=b"{not json", method="POST")
+    req = urllib.request.Request(server.url + "api/command", data=b"{not json", method="POST",
+                                 headers=server.client_headers())
     try:
         urllib.request.urlopen(req, timeout=10)
         raise AssertionError("malformed body accepted")
@@ -194,8 +204,11 @@ def test_cli_record_end_to_end(tmp_path):
             url = m.group(1) if m else None
         assert url, "".join(lines)
 
+        headers = page_headers(url)
+
         def post(path, body=None):
-            req = urllib.request.Request(url + path, data=json.dumps(body or {}).encode(), method="POST")
+            req = urllib.request.Request(url + path, data=json.dumps(body or {}).encode(), method="POST",
+                                         headers=headers)
             with urllib.request.urlopen(req, timeout=30) as res:
                 return json.loads(res.read())
 
@@ -242,7 +255,8 @@ def test_cli_remote_bind_needs_the_flag_and_warns(tmp_path):
             port = int(m.group(1)) if m else None
         assert port, "".join(lines)
         assert any("warning:" in ln and "reachable from other machines" in ln for ln in lines), "".join(lines)
-        req = urllib.request.Request(f"http://127.0.0.1:{port}/api/finish", data=b"{}", method="POST")
+        url = f"http://127.0.0.1:{port}/"
+        req = urllib.request.Request(url + "api/finish", data=b"{}", method="POST", headers=page_headers(url))
         with urllib.request.urlopen(req, timeout=30) as res:
             assert json.loads(res.read())["status"] == "finished"
         rest, _ = proc.communicate(timeout=30)

@@ -85,6 +85,9 @@ def record(
     done = sum(1 for r in session.results if not r.aborted)
     aborted = sum(1 for r in session.results if r.aborted)
     console.print(f"recorded {done} episodes ({aborted} aborted) in {out_dir}", markup=False, soft_wrap=True)
+    if server.refused:
+        console.print(f"[bold red]warning:[/] refused {server.refused} requests that did not come from the recorder "
+                      "page (another web site or a foreign Host name tried to drive it)", soft_wrap=True)
 
 
 def list_demos(directory: Path = typer.Argument(..., help="Demonstration folder.")) -> None:

@@ -3,14 +3,23 @@
 API: POST /api/start, POST /api/command {"action": 0|1|2|"forward"|"backward"|"rotate"},
 POST /api/abort, POST /api/finish, GET /api/state[?images=1], GET /api/view.png, GET /api/window.png.
 POST answers carry the new state with both images inline (data URLs) so a key press costs one round trip.
+
+Only the page this server sent may drive it: every request must name the bound address in `Host`
+(a foreign name is a DNS-rebinding attack: some web site's host name pointed at this machine), and
+every POST must come from the same origin (`Origin` header, which browsers set on every cross-site
+POST and fetch) and carry the per-session token embedded in the page (`X-Gwtool-Token`). Idle
+connections are closed after `idle_timeout_s` and at most `max_connections` are served at once
+(each holds a thread); more are answered 503 and closed.
 """
 
 from __future__ import annotations
 
 import base64
 import errno
+import hmac
 import ipaddress
 import json
+import secrets
 import socket
 import threading
 from http import HTTPStatus
@@ -27,6 +36,8 @@ from gwtool.recorder.session import RecordingSession, SessionStateError
 _STATIC = {"/": ("index.html", "text/html; charset=utf-8"), "/index.html": ("index.html", "text/html; charset=utf-8"),
            "/app.js": ("app.js", "text/javascript; charset=utf-8"), "/style.css": ("style.css", "text/css; charset=utf-8")}
 _MAX_BODY = 4096
+TOKEN_HEADER = "X-Gwtool-Token"
+_TOKEN_SLOT = b"__GWTOOL_TOKEN__"  # in index.html, replaced by the session token when served
 
 
 def is_loopback(host: str) -> bool:
@@ -75,12 +86,45 @@ class _Handler(BaseHTTPRequestHandler):
     def log_message(self, format: str, *args: Any) -> None:  # keep the operator's terminal for progress
         pass
 
+    def setup(self) -> None:
+        self.timeout = self.server.idle_timeout_s  # socket timeout: an idle kept-alive connection is closed
+        super().setup()
+
+    # ---- who may ask -------------------------------------------------------------------------
+    def _refuse(self, message: str) -> None:
+        self.close_connection = True
+        with self.server.refused_lock:
+            self.server.refused += 1
+        self._error(HTTPStatus.FORBIDDEN, message)
+
+    def _host_ok(self) -> bool:
+        """The Host header names this server (else 403): a foreign name means DNS rebinding."""
+        host = self.headers.get("Host")
+        if host is None or not self.server.is_own_host(host):
+            self._refuse(f"Host {host!r} is not this recorder's address; open {self.server.url}")
+            return False
+        return True
+
+    def _caller_ok(self) -> bool:
+        """A state-changing request comes from this server's own page: same Origin and the session token."""
+        origin = self.headers.get("Origin")
+        if origin is None or not _same_origin(origin, self.headers.get("Host", "")):
+            self._refuse(f"cross-origin request refused (Origin {origin!r}); use the page at {self.server.url}")
+            return False
+        if not hmac.compare_digest(self.headers.get(TOKEN_HEADER, "").encode(), self.server.token.encode()):
+            self._refuse("missing or wrong session token; reload the recorder page")
+            return False
+        return True
+
     # ---- plumbing ----------------------------------------------------------------------------
     def _send(self, status: int, body: bytes, content_type: str) -> None:
         self.send_response(status)
         self.send_header("Content-Type", content_type)
         self.send_header("Content-Length", str(len(body)))
         self.send_header("Cache-Control", "no-store")
+        # no other site may frame the page (a framed page would carry the token; clicks could be lured)
+        self.send_header("X-Frame-Options", "DENY")
+        self.send_header("Content-Security-Policy", "frame-ancestors 'none'")
         self.end_headers()
         self.wfile.write(body)
 
@@ -121,11 +165,16 @@ class _Handler(BaseHTTPRequestHandler):
 
     # ---- routes ------------------------------------------------------------------------------
     def do_GET(self) -> None:
+        if not self._host_ok():
+            return
         url = urlsplit(self.path)
         session = self.server.session
         if url.path in _STATIC:
             name, ctype = _STATIC[url.path]
-            self._send(HTTPStatus.OK, static_text(name), ctype)
+            body = static_text(name)
+            if name == "index.html":
+                body = body.replace(_TOKEN_SLOT, self.server.token.encode("ascii"))
+            self._send(HTTPStatus.OK, body, ctype)
         elif url.path == "/api/state":
             if parse_qs(url.query).get("images", ["0"])[0] not in ("0", ""):
                 self._reply_with_images(session.state)
@@ -139,6 +188,8 @@ class _Handler(BaseHTTPRequestHandler):
             self._error(HTTPStatus.NOT_FOUND, f"no such page {url.path}")
 
     def do_POST(self) -> None:
+        if not (self._host_ok() and self._caller_ok()):
+            return
         url = urlsplit(self.path)
         session = self.server.session
         try:
@@ -166,19 +217,93 @@ class _Handler(BaseHTTPRequestHandler):
             self._error(HTTPStatus.INTERNAL_SERVER_ERROR, f"{exc.__class__.__name__}: {exc}")
 
 
+def _host_port(authority: str) -> tuple[str, int]:
+    """(name, port) of a Host header or URL authority ('[::1]:80' -> ('::1', 80)), port 80 when absent;
+    ('', -1) when malformed."""
+    if "@" in authority:
+        return "", -1
+    url = urlsplit("//" + authority.strip())
+    try:
+        port = url.port
+    except ValueError:
+        return "", -1
+    return url.hostname or "", 80 if port is None else port
+
+
+def _same_origin(origin: str, host: str) -> bool:
+    """`Origin` (http://name[:port]) names the same server as the request's Host header."""
+    url = urlsplit(origin.strip())
+    return url.scheme == "http" and url.path in ("", "/") and _host_port(url.netloc) == _host_port(host) != ("", -1)
+
+
+def _is_ip(name: str) -> bool:
+    try:
+        ipaddress.ip_address(name)
+    except ValueError:
+        return False
+    return True
+
+
 class RecorderServer(ThreadingHTTPServer):
-    """ThreadingHTTPServer bound to one RecordingSession; the session's lock serialises commands."""
+    """ThreadingHTTPServer bound to one RecordingSession; the session's lock serialises commands.
+
+    `token` is the per-session secret the page sends with every POST; `client_headers()` gives
+    an in-process client (a test, a benchmark) the headers the page sends.
+    """
 
     daemon_threads = True
+    request_queue_size = 128  # accept backlog: a burst of connections is queued, not dropped and retried
 
-    def __init__(self, session: RecordingSession, host: str = "127.0.0.1", port: int = 8765) -> None:
+    def __init__(self, session: RecordingSession, host: str = "127.0.0.1", port: int = 8765,
+                 idle_timeout_s: float = 30.0, max_connections: int = 32) -> None:
         self.session = session
+        self.idle_timeout_s = float(idle_timeout_s)
+        self.token = secrets.token_urlsafe(24)
+        self.refused = 0  # requests refused for a foreign Host, Origin or token (reported by `demo record`)
+        self.refused_lock = threading.Lock()
+        self._slots = threading.BoundedSemaphore(max_connections)
         self.address_family = socket.AF_INET6 if ":" in host else socket.AF_INET
         try:
             super().__init__((host, port), _Handler)
         except OSError as exc:
             raise _bind_error(exc, host, port) from None
+        bound = str(self.server_address[0])
+        self._wildcard = bound in ("0.0.0.0", "::")
+        self._names = {"localhost", bound, host.lower().strip("[]")}
+        if not is_loopback(bound):
+            self._names |= {socket.gethostname().lower(), socket.getfqdn().lower()}
         self._thread: threading.Thread | None = None
+
+    def is_own_host(self, host_header: str) -> bool:
+        """A Host header names this server: its port and one of its names (any IP literal for a wildcard bind)."""
+        name, port = _host_port(host_header)
+        return port == self.server_address[1] and (name in self._names or (self._wildcard and _is_ip(name)))
+
+    def client_headers(self) -> dict[str, str]:
+        """The headers the page sends with each POST (Origin of this server and the session token)."""
+        return {"Origin": self.url.rstrip("/"), TOKEN_HEADER: self.token}
+
+    # ---- bounded connections -------------------------------------------------------------------
+    def process_request(self, request, client_address) -> None:
+        """Serve a connection on its own thread, or refuse it (503) when max_connections are open."""
+        if not self._slots.acquire(blocking=False):
+            try:
+                request.sendall(b"HTTP/1.1 503 Service Unavailable\r\nContent-Length: 0\r\nConnection: close\r\n\r\n")
+            except OSError:
+                pass
+            self.shutdown_request(request)
+            return
+        try:
+            super().process_request(request, client_address)
+        except BaseException:
+            self._slots.release()
+            raise
+
+    def process_request_thread(self, request, client_address) -> None:
+        try:
+            super().process_request_thread(request, client_address)
+        finally:
+            self._slots.release()
 
     @property
     def url(self) -> str:

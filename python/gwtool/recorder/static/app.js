@@ -8,6 +8,8 @@ const KEYS = {
   Enter: "start", s: "start", Escape: "abort", a: "abort", f: "finish", q: "finish",
 };
 const COMMANDS = new Set(["forward", "backward", "rotate"]);
+// the server accepts POSTs only with the session token it wrote into this page (no other site has it)
+const TOKEN = document.querySelector('meta[name="gwtool-token"]').content;
 const MAX_QUEUE = 2;   // held keys auto-repeat; beyond this many waiting presses a repeat is dropped
 
 let state = null;
@@ -56,7 +58,7 @@ async function send(op, t0) {
   const path = COMMANDS.has(op) ? "/api/command" : "/api/" + op;
   const body = COMMANDS.has(op) ? JSON.stringify({ action: op }) : "{}";
   try {
-    const res = await fetch(path, { method: "POST", headers: { "Content-Type": "application/json" }, body });
+    const res = await fetch(path, { method: "POST", headers: { "Content-Type": "application/json", "X-Gwtool-Token": TOKEN }, body });
     const data = await res.json();
     if (!res.ok) { $("message").textContent = data.error || res.statusText; return; }
     render(data);
