@@ -139,17 +139,9 @@ def load_episodes(path: str | Path) -> EpisodeTable:
 
 
 def _load_config(path: Path) -> dict[str, Any]:
-    import yaml
+    from gwtool.yamlio import read_mapping
 
-    try:
-        data = yaml.safe_load(path.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, yaml.YAMLError) as exc:
-        raise GwtoolError(f"unreadable run config ({type(exc).__name__})", path) from exc
-    if data is None:
-        return {}
-    if not isinstance(data, dict):
-        raise GwtoolError("run config is not a mapping", path)
-    return data
+    return read_mapping(path, what="run config")  # bounded, no aliases: run folders are exchanged
 
 
 def _model_name(config: dict[str, Any], run_name: str) -> str:
