@@ -167,7 +167,7 @@ def _bad_images(tmp_path):
     cases["entry-outside-lumen"] = (tmp_path / "good.png", ["--entry", "150,150"], "outside the lumen")
     cases["entry-outside-image"] = (tmp_path / "good.png", ["--entry", "900,10"], "outside the image")
     cases["entry-format"] = (tmp_path / "good.png", ["--entry", "12;40"], "--entry must be X,Y")
-    cases["scale"] = (tmp_path / "good.png", ["--scale", "-1"], "scale must be positive")
+    cases["scale"] = (tmp_path / "good.png", ["--scale", "-1"], "scale (mm_per_px) must be")
     cases["polarity"] = (tmp_path / "good.png", ["--polarity", "sideways"], "polarity must be")
     cv2.imwrite(str(tmp_path / "tiny.png"), good[:40, :40])
     cases["tiny"] = (tmp_path / "tiny.png", [], "under the 64 px")

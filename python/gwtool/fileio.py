@@ -34,6 +34,14 @@ def _umask() -> int:
     return mask
 
 
+def check_output_folder(folder: str | os.PathLike) -> None:
+    """Refuse an output folder path that is an existing file (before any work is done)."""
+    from gwtool.errors import GwtoolError
+
+    if Path(folder).exists() and not Path(folder).is_dir():
+        raise GwtoolError("output path exists and is not a folder", folder)
+
+
 def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> None:
     """Write bytes to `path` atomically."""
     with atomic_open(path, "wb") as fh:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 from typing import Optional
 
@@ -17,6 +18,8 @@ def _parse_xy(text: str | None, opt: str) -> tuple[float, float] | None:
         x, y = (float(v) for v in text.split(","))
     except ValueError:
         raise GwtoolError(f"{opt} must be X,Y in pixels, not {text!r}") from None
+    if not (math.isfinite(x) and math.isfinite(y)):
+        raise GwtoolError(f"{opt} must be finite X,Y pixel coordinates, not {text!r}")
     return x, y
 
 

@@ -6,6 +6,7 @@ import numpy as np
 
 from gwtool.errors import GwtoolError
 from gwtool.phantom import schema as S
+from gwtool.phantom.checks import check_in_lumen, check_mask, check_on_tree, check_phantom
 from gwtool.phantom.graph import GraphParams, centreline_graph, radius_field, split_at
 from gwtool.phantom.targets import TargetParams, default_stages, default_target_positions, make_target
 from gwtool.phantom.vessels import direction_along, find_entry, nearest_end, orient_tree, vessel_polyline
@@ -26,8 +27,9 @@ def build_phantom(mask: np.ndarray, doc: S.PhantomDoc, image: np.ndarray | None 
     from gwtool.phantom.phantom import Phantom
 
     mask = np.asarray(mask, bool)
-    if mask.sum() == 0:
-        raise GwtoolError("no vessel found (empty lumen mask)", path)
+    check_mask(mask, path)
+    for n, td in (doc.targets or {}).items():  # a target is kept where it is, never moved to another vessel
+        check_in_lumen(f"targets.{n}.position_px", td.position_px, mask, path)
     gp = GraphParams(**doc.params.graph.model_dump())
     radius = radius_field(mask)
     entry_xy = None if doc.entry_px is None else np.asarray(doc.entry_px, float)
@@ -65,6 +67,8 @@ def build_phantom(mask: np.ndarray, doc: S.PhantomDoc, image: np.ndarray | None 
                       subgoal_radius_px=doc.params.subgoal_radius_px, terminal_radius_px=doc.params.terminal_radius_px)
     positions = ({n: np.asarray(td.position_px, float) for n, td in doc.targets.items()} if doc.targets
                  else default_target_positions(t, vessels, zones))
+    for n, pos in positions.items():
+        check_on_tree(f"targets.{n}.position_px", pos, t, path)
     targets = {n: make_target(t, vessels, entry, n, pos, zones, tp) for n, pos in positions.items()}
     stages = {k: list(v) for k, v in doc.stages.items()} if doc.stages else default_stages(targets)
     for stage, names in stages.items():
@@ -80,6 +84,7 @@ def build_phantom(mask: np.ndarray, doc: S.PhantomDoc, image: np.ndarray | None 
     from gwtool.phantom.persist import sync_doc
 
     sync_doc(ph)
+    check_phantom(ph, path)
     return ph
 
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 from gwtool.errors import GwtoolError
@@ -10,6 +11,27 @@ from gwtool.phantom.image_io import read_image
 from gwtool.phantom.segment import SegmentParams, segment_lumen
 
 DEFAULT_MM_PER_PX = 0.25
+
+
+def check_import_options(mm_per_px: float, depth_mm: float, path: object) -> None:
+    """Scale and depth within phantom.yaml's bounds (schema.py), before any work is done."""
+    if not (math.isfinite(mm_per_px) and S.MM_PER_PX_MIN <= mm_per_px <= S.MM_PER_PX_MAX):
+        raise GwtoolError(f"scale (mm_per_px) must be a finite number from {S.MM_PER_PX_MIN:g} to "
+                          f"{S.MM_PER_PX_MAX:g} mm/px, not {mm_per_px:g}", path)
+    if not (math.isfinite(depth_mm) and 0 < depth_mm <= S.DEPTH_MM_MAX):
+        raise GwtoolError(f"depth_mm must be a finite number in (0, {S.DEPTH_MM_MAX:g}] mm, not {depth_mm:g}", path)
+
+
+def check_entry(entry_px, shape: tuple[int, ...], path: object) -> None:
+    """An ostium given by the user is a finite pixel position on the image."""
+    if entry_px is None:
+        return
+    x, y = (float(v) for v in entry_px)
+    if not (math.isfinite(x) and math.isfinite(y)):
+        raise GwtoolError(f"entry ({x:g}, {y:g}) must be finite pixel coordinates X,Y", path)
+    h, w = shape[:2]
+    if not (0 <= x < w and 0 <= y < h):
+        raise GwtoolError(f"entry ({x:g}, {y:g}) is outside the image ({w}x{h} px)", path)
 
 
 def import_image(image_path: str | Path, out_dir: str | Path | None = None, entry_px=None,
@@ -23,18 +45,18 @@ def import_image(image_path: str | Path, out_dir: str | Path | None = None, entr
     """
     from gwtool.phantom.phantom import Phantom
 
-    from gwtool.phantom.persist import check_output_folder
+    from gwtool.fileio import check_output_folder
 
     image_path = Path(image_path)
     if write and out_dir is not None:
         check_output_folder(Path(out_dir))
-    img = read_image(image_path)
     warnings, notes = [], []
     if mm_per_px is None:
         mm_per_px = DEFAULT_MM_PER_PX
         notes.append(f"scale not given: assumed {DEFAULT_MM_PER_PX} mm/px (pass --scale)")
-    if not mm_per_px > 0:
-        raise GwtoolError(f"scale must be positive, not {mm_per_px}", image_path)
+    check_import_options(mm_per_px, depth_mm, image_path)
+    img = read_image(image_path)
+    check_entry(entry_px, img.shape, image_path)
     seg = segment_lumen(img, entry_px=entry_px, params=SegmentParams(polarity=polarity), path=image_path)
     warnings += seg.warnings
     name = name or image_path.stem

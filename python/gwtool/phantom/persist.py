@@ -10,14 +10,15 @@ from pathlib import Path
 import networkx as nx
 import numpy as np
 import yaml
-from pydantic import ValidationError
 
+from gwtool import yamlio
 from gwtool.errors import GwtoolError
+from gwtool.fileio import check_output_folder
 from gwtool.phantom import schema as S
+from gwtool.phantom.checks import check_in_lumen, check_mask, check_phantom
+from gwtool.phantom.image_io import MAX_PIXELS, _header_size
 from gwtool.phantom.targets import Target
 from gwtool.phantom.vessels import Vessel
-
-_Loader = getattr(yaml, "CSafeLoader", yaml.SafeLoader)  # libyaml: phantom.yaml holds ~10^4 numbers
 
 HEADER = ("# gwtool phantom, format version 1 (documented in gwtool/phantom/schema.py).\n"
           "# Edit name, mm_per_px, depth_mm, entry_px, catheter, params, zones, target names/positions\n"
@@ -69,21 +70,11 @@ def dump_yaml(doc: S.PhantomDoc) -> str:
 
 
 def parse_doc(text: str, path: object) -> S.PhantomDoc:
-    """Validate phantom.yaml text; errors name the file and the first bad field on one line."""
-    try:
-        data = yaml.load(text, Loader=_Loader)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f" at line {mark.line + 1}" if mark is not None else ""
-        raise GwtoolError(f"not valid YAML{where}: {getattr(exc, 'problem', exc)}", path) from None
+    """Validate phantom.yaml text; errors name the file, the line and the first bad field on one line."""
+    data = yamlio.parse_yaml(text, path)
     if not isinstance(data, dict):
         raise GwtoolError("phantom.yaml must be a mapping of fields", path)
-    try:
-        return S.PhantomDoc.model_validate(data)
-    except ValidationError as exc:
-        err = exc.errors()[0]
-        loc = ".".join(str(x) for x in err["loc"]) or "(top)"
-        raise GwtoolError(f"invalid field {loc}: {err['msg']} ({exc.error_count()} error(s))", path) from None
+    return yamlio.validate(S.PhantomDoc, data, path, text)
 
 
 def _read_mask(path: Path) -> np.ndarray:
@@ -91,6 +82,9 @@ def _read_mask(path: Path) -> np.ndarray:
 
     if not path.is_file():
         raise GwtoolError("mask file missing", path)
+    size = _header_size(path)  # a small PNG can declare gigapixels: refuse before decoding
+    if size is not None and size[0] * size[1] > MAX_PIXELS:
+        raise GwtoolError(f"mask is {size[0]}x{size[1]} px, over the {MAX_PIXELS // 1_000_000} megapixel limit", path)
     m = cv2.imread(str(path), cv2.IMREAD_GRAYSCALE)
     if m is None:
         raise GwtoolError("cannot decode the mask image", path)
@@ -116,9 +110,12 @@ def phantom_from_doc(doc: S.PhantomDoc, mask: np.ndarray, folder: Path | None):
     from gwtool.phantom.targets import snap
 
     targets = {}
+    yml = folder / "phantom.yaml" if folder is not None else None
+    check_mask(mask, folder / doc.mask if folder is not None else None)
     for name, td in doc.targets.items():
         if td.path_px is None or td.subgoals_px is None or td.terminals_px is None or td.zone is None:
             raise GwtoolError(f"target {name!r} lacks derived fields; run `gwtool phantom build`", folder)
+        check_in_lumen(f"targets.{name}.position_px", td.position_px, mask, yml)
         edge, index, _ = snap(t, np.asarray(td.position_px, float))
         path = np.array(td.path_px, float)
         if not np.allclose(path[-1], td.position_px):
@@ -134,12 +131,14 @@ def phantom_from_doc(doc: S.PhantomDoc, mask: np.ndarray, folder: Path | None):
         missing = [n for n in names if n not in targets]
         if missing:
             raise GwtoolError(f"stage {stage!r} names unknown target(s) {', '.join(missing)}", folder)
-    return Phantom(id=doc.name, mask=mask, mm_per_px=doc.mm_per_px, depth_mm=doc.depth_mm,
-                   entry_px=np.array(doc.entry_px, float), entry_direction=np.array(doc.entry_direction or (1, 0), float),
-                   catheter_path_px=np.array(doc.catheter.path_px, float),
-                   catheter_inner_diameter_mm=doc.catheter.inner_diameter_mm, graph=t, vessels=vessels,
-                   zones={k: list(v) for k, v in (doc.zones or {}).items()}, targets=targets, stages=stages,
-                   doc=doc, folder=folder)
+    ph = Phantom(id=doc.name, mask=mask, mm_per_px=doc.mm_per_px, depth_mm=doc.depth_mm,
+                 entry_px=np.array(doc.entry_px, float), entry_direction=np.array(doc.entry_direction or (1, 0), float),
+                 catheter_path_px=np.array(doc.catheter.path_px, float),
+                 catheter_inner_diameter_mm=doc.catheter.inner_diameter_mm, graph=t, vessels=vessels,
+                 zones={k: list(v) for k, v in (doc.zones or {}).items()}, targets=targets, stages=stages,
+                 doc=doc, folder=folder)
+    check_phantom(ph, yml)
+    return ph
 
 
 def read_folder(folder: Path, rebuild: bool):
@@ -151,11 +150,8 @@ def read_folder(folder: Path, rebuild: bool):
         raise GwtoolError("no such phantom (not a bundled name nor a folder)", folder)
     if not yml.is_file():
         raise GwtoolError("phantom.yaml missing in the folder", folder)
-    text_b = yml.read_bytes()
-    try:
-        text = text_b.decode("utf-8")
-    except UnicodeDecodeError:
-        raise GwtoolError("phantom.yaml is not UTF-8 text", yml) from None
+    text = yamlio.read_text(yml)  # bounded size, UTF-8
+    text_b = text.encode("utf-8")
     doc = parse_doc(text, yml)
     mask_path = folder / doc.mask
     mask = _read_mask(mask_path)
@@ -181,12 +177,6 @@ def encode_png(img: np.ndarray) -> bytes:
     return buf.tobytes()
 
 
-def check_output_folder(folder: Path) -> None:
-    """Refuse an output path that is a file (before any work is done)."""
-    if folder.exists() and not folder.is_dir():
-        raise GwtoolError("output path exists and is not a folder", folder)
-
-
 def write_folder(ph, folder: Path, extra_files: dict[str, bytes]) -> Path:
     """Write phantom.yaml + mask.png + extras into a temp folder, then move them into `folder`."""
     from gwtool.phantom.phantom import content_hash
@@ -196,6 +186,11 @@ def write_folder(ph, folder: Path, extra_files: dict[str, bytes]) -> Path:
     mask_b = encode_png(ph.mask.astype(np.uint8) * 255)
     files = {"phantom.yaml": text, ph.doc.mask: mask_b, **extra_files}
     folder = Path(folder)
+    for name in files:
+        try:
+            S.file_in_folder(name)
+        except ValueError as exc:
+            raise GwtoolError(str(exc), folder) from None
     check_output_folder(folder)
     try:
         folder.parent.mkdir(parents=True, exist_ok=True)
