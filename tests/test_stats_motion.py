@@ -95,7 +95,7 @@ def test_trajectory_files_and_errors(tmp_path):
             load_trajectory(folder / name)
         assert name in str(exc.value)
     (folder / "episode_00007.npz").write_bytes(b"not a zip")
-    with pytest.raises(GwtoolError, match="unreadable trajectory file"):
+    with pytest.raises(GwtoolError, match="truncated or corrupt trajectory file"):
         load_trajectory(folder / "episode_00007.npz")
 
 

@@ -18,20 +18,44 @@ from __future__ import annotations
 import datetime as _dt
 import io
 import json
-import zipfile
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+from pydantic import BaseModel, ConfigDict
 
-from gwtool import __version__
+from gwtool import __version__, yamlio
 from gwtool.errors import GwtoolError
 from gwtool.fileio import atomic_write_bytes
+from gwtool.npzio import read_npz
 
 FORMAT_NAME = "gwtool-demo"
 FORMAT_VERSION = 1
 _ARRAYS = ("frames", "actions", "rewards", "tip_px", "key_times")
+_MAX_META_CHARS = 1_000_000
+EPISODE_NAME = re.compile(r"^episode_(\d+)\.npz$")  # other names in a demonstration folder are not episodes
+
+
+class DemoMeta(BaseModel):
+    """The episode fields of `meta` (strict types: a file that says "1" or [] where a number or flag
+    belongs is refused, naming the field); keys beyond these (steps, created, ...) are informational."""
+
+    model_config = ConfigDict(strict=True, extra="ignore")
+
+    target: str
+    source: str = ""
+    phantom: str = ""
+    phantom_hash: str = ""
+    success: bool = False
+    terminated: bool = False
+    truncated: bool = False
+    aborted: bool = False
+    terminal_reason: str = ""
+    operator: str = ""
+    seed: int | None = None
+    extra: dict[str, Any] = {}
 
 
 @dataclass
@@ -125,44 +149,31 @@ def save_episode(path: str | Path, episode: DemoEpisode) -> Path:
 def load_episode(path: str | Path) -> DemoEpisode:
     """Read and validate one episode file; a truncated, foreign or newer-version file raises GwtoolError."""
     path = Path(path)
+    data = read_npz(path, what="demonstration file")  # array sizes bounded before anything is allocated
+    missing = [k for k in (*_ARRAYS, "meta") if k not in data]
+    if missing:
+        raise GwtoolError(f"not a gwtool demonstration episode (missing {', '.join(missing)})", path)
+    if data["meta"].shape != () or data["meta"].dtype.kind != "U" or data["meta"].dtype.itemsize > 4 * _MAX_META_CHARS:
+        raise GwtoolError(f"meta must be one JSON string of at most {_MAX_META_CHARS} characters", path)
     try:
-        with np.load(path, allow_pickle=False) as data:
-            missing = [k for k in (*_ARRAYS, "meta") if k not in data.files]
-            if missing:
-                raise GwtoolError(f"not a gwtool demonstration episode (missing {', '.join(missing)})", path)
-            arrays = {k: data[k] for k in _ARRAYS}
-            meta = json.loads(str(data["meta"]))
-    except GwtoolError:
-        raise
-    except FileNotFoundError:
-        raise GwtoolError("no such demonstration file", path) from None
-    except (zipfile.BadZipFile, EOFError, OSError, ValueError, KeyError, json.JSONDecodeError) as exc:
-        raise GwtoolError(f"truncated or corrupt demonstration file ({exc.__class__.__name__})", path) from None
-    if meta.get("format") != FORMAT_NAME:
-        raise GwtoolError("not a gwtool demonstration episode", path)
-    if int(meta.get("format_version", -1)) != FORMAT_VERSION:
+        meta = json.loads(str(data["meta"]))
+    except json.JSONDecodeError as exc:
+        raise GwtoolError(f"meta is not valid JSON ({exc.msg} at character {exc.pos})", path) from None
+    except RecursionError:
+        raise GwtoolError("meta is nested too deeply", path) from None
+    if not isinstance(meta, dict) or meta.get("format") != FORMAT_NAME:
+        raise GwtoolError("not a gwtool demonstration episode (meta is not a gwtool-demo JSON object)", path)
+    version = meta.get("format_version")
+    if type(version) is not int or version != FORMAT_VERSION:
         raise GwtoolError(
-            f"demonstration format version {meta.get('format_version')} is not supported "
+            f"demonstration format version {version!r} is not supported "
             f"(this gwtool {__version__} reads version {FORMAT_VERSION})",
             path,
         )
+    fields = yamlio.validate(DemoMeta, meta, path).model_dump()
     try:
-        return DemoEpisode(
-            **arrays,
-            target=meta["target"],
-            source=meta.get("source", ""),
-            phantom=meta.get("phantom", ""),
-            phantom_hash=meta.get("phantom_hash", ""),
-            success=meta.get("success", False),
-            terminated=meta.get("terminated", False),
-            truncated=meta.get("truncated", False),
-            aborted=meta.get("aborted", False),
-            terminal_reason=meta.get("terminal_reason", ""),
-            operator=meta.get("operator", ""),
-            seed=meta.get("seed"),
-            extra=meta.get("extra", {}),
-        )
-    except (KeyError, ValueError) as exc:
+        return DemoEpisode(**{k: data[k] for k in _ARRAYS}, **fields)
+    except ValueError as exc:
         raise GwtoolError(f"invalid demonstration episode: {exc}", path) from None
 
 
@@ -171,10 +182,18 @@ def episode_paths(directory: str | Path, include_aborted: bool = False) -> list[
     directory = Path(directory)
     if not directory.is_dir():
         raise GwtoolError("demonstration folder does not exist", directory)
-    paths = sorted(directory.glob("episode_*.npz"))
+    paths = _numbered(directory)
     if include_aborted:
-        paths += sorted((directory / "aborted").glob("episode_*.npz"))
+        paths += _numbered(directory / "aborted")
     return paths
+
+
+def _numbered(directory: Path) -> list[Path]:
+    """`episode_NNNNN.npz` files of a folder by number (a stray episode_abc.npz is not an episode)."""
+    if not directory.is_dir():
+        return []
+    files = [p for p in directory.iterdir() if EPISODE_NAME.match(p.name)]
+    return sorted(files, key=lambda p: (int(EPISODE_NAME.match(p.name).group(1)), p.name))
 
 
 def load_folder(directory: str | Path, include_aborted: bool = False) -> list[DemoEpisode]:
@@ -185,7 +204,6 @@ def load_folder(directory: str | Path, include_aborted: bool = False) -> list[De
 def next_episode_path(directory: str | Path, aborted: bool = False) -> Path:
     """The next free `episode_NNNNN.npz` name in a folder (numbering shared with aborted/)."""
     directory = Path(directory)
-    used = [int(p.stem.split("_")[1]) for p in directory.glob("episode_*.npz")]
-    used += [int(p.stem.split("_")[1]) for p in (directory / "aborted").glob("episode_*.npz")]
+    used = [int(EPISODE_NAME.match(p.name).group(1)) for p in _numbered(directory) + _numbered(directory / "aborted")]
     n = max(used, default=0) + 1
     return (directory / "aborted" if aborted else directory) / f"episode_{n:05d}.npz"

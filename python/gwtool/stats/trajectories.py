@@ -8,13 +8,13 @@ the zone of the tip at each recorded position). NNNNN is the `episode` value of 
 from __future__ import annotations
 
 import re
-import zipfile
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from gwtool.errors import GwtoolError
+from gwtool.npzio import read_npz
 
 COMMANDS = ("F", "B", "R")  # action index -> command letter (paper Figure 6c)
 _NAME = re.compile(r"^episode_(\d+)\.npz$")
@@ -41,11 +41,7 @@ def load_trajectory(path: str | Path) -> Trajectory:
     m = _NAME.match(path.name)
     if not m:
         raise GwtoolError("trajectory file name is not episode_NNNNN.npz", path)
-    try:
-        with np.load(path, allow_pickle=False) as z:
-            data = {k: z[k] for k in z.files}
-    except (OSError, ValueError, zipfile.BadZipFile, EOFError) as exc:
-        raise GwtoolError(f"unreadable trajectory file ({type(exc).__name__})", path) from exc
+    data = read_npz(path, what="trajectory file")  # array sizes bounded before anything is allocated
     missing = [k for k in ("tip_px", "actions") if k not in data]
     if missing:
         raise GwtoolError(f"missing array(s) {', '.join(missing)} in trajectory file", path)
