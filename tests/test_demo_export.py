@@ -191,3 +191,27 @@ def test_observations_equal_the_environments(tmp_path, root):
     ep = next(minari.load_dataset("real-v0").iterate_episodes())
     np.testing.assert_array_equal(ep.observations, np.stack(observations))
     assert ep.truncations[-1] == truncated and ep.terminations[-1] == terminated
+
+
+@pytest.mark.parametrize("dataset_id", ["rel-v0", "gwtool/rel-v0"])
+def test_relative_root_and_exporting_twice(demo_dir, tmp_path, monkeypatch, dataset_id):
+    """`--root mroot` relative to the working folder (once joined twice), then the same id again."""
+    d, _, _ = demo_dir
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setenv("MINARI_DATASETS_PATH", str(tmp_path / "mroot"))
+    runner = CliRunner()
+    args = ["demo", "export", str(d), "--minari", dataset_id, "--root", "mroot"]
+    res = runner.invoke(app, args)
+    assert res.exit_code == 0, res.output
+    assert minari.load_dataset(dataset_id).total_episodes == 3
+    assert not [p for p in (tmp_path / "mroot").iterdir() if p.name.startswith(".gwtool-export-")]
+
+    res = runner.invoke(app, args)  # the same id again: refused, the dataset kept
+    lines = [ln for ln in res.output.splitlines() if ln.strip()]
+    assert res.exit_code == 2 and len(lines) == 1 and "already exists" in lines[0] and "--force" in lines[0]
+    assert minari.load_dataset(dataset_id).total_episodes == 3
+
+    res = runner.invoke(app, args + ["--force", "--include-aborted"])  # replaced, nothing left behind
+    assert res.exit_code == 0, res.output
+    assert minari.load_dataset(dataset_id).total_episodes == 4
+    assert not [p for p in (tmp_path / "mroot").rglob(".gwtool-export-*")]

@@ -69,11 +69,11 @@ def _load(directory: Path, include_aborted: bool, progress: bool) -> list[tuple[
     if not paths:
         hint = "" if include_aborted else " (aborted episodes are left out unless --include-aborted)"
         raise GwtoolError(f"no demonstration episodes (episode_*.npz) to export{hint}", directory)
-    if progress:
-        from tqdm import tqdm
+    from tqdm import tqdm
 
-        paths = tqdm(paths, desc="reading demonstrations", unit="ep")
-    loaded = [(p, load_episode(p)) for p in paths]
+    # leave=False: a bad file's one-line error is not glued to the end of a half-drawn bar
+    with tqdm(paths, desc="reading demonstrations", unit="ep", disable=not progress, leave=False) as bar:
+        loaded = [(p, load_episode(p)) for p in bar]
     first_path, first = loaded[0]
     for path, ep in loaded:
         if ep.steps == 0:
@@ -178,14 +178,20 @@ def export_minari(
     except ValueError:
         raise GwtoolError(f"malformed Minari dataset id {dataset_id!r} (expected [namespace/]name-vN, "
                           "e.g. gwtool/lad2d-expert-v0)") from None
-    root = Path(root) if root is not None else default_root()
+    # absolute: minari joins MINARI_DATASETS_PATH onto paths it already derived from it
+    root = (Path(root) if root is not None else default_root()).absolute()
+    if root.exists() and not root.is_dir():
+        raise GwtoolError("Minari datasets root exists and is not a folder", root)
     final = root / dataset_id
     if final.exists() and not force:
         raise GwtoolError(f"Minari dataset {dataset_id} already exists (use --force to replace it)", final)
     loaded = _load(directory, include_aborted, progress)
 
-    root.mkdir(parents=True, exist_ok=True)
-    staging = Path(tempfile.mkdtemp(prefix=".gwtool-export-", dir=root))
+    try:
+        root.mkdir(parents=True, exist_ok=True)
+        staging = Path(tempfile.mkdtemp(prefix=".gwtool-export-", dir=root))
+    except OSError as exc:
+        raise GwtoolError(f"cannot create the Minari datasets root ({exc.strerror})", root) from None
     try:
         with datasets_root(staging):
             _write(dataset_id, loaded, directory)
