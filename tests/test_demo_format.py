@@ -104,3 +104,29 @@ def test_atomic_files_follow_the_umask(tmp_path):
     finally:
         os.umask(old)
     assert (tmp_path / "a.txt").stat().st_mode & 0o777 == 0o644
+
+
+def test_stray_files_are_not_episodes(tmp_path):
+    d = tmp_path / "demos"
+    save_episode(d / "episode_00002.npz", _episode())
+    save_episode(d / "episode_00010.npz", _episode())
+    (d / "episode_abc.npz").write_bytes(b"whatever")
+    (d / "episode_00003.npz.tmp").write_bytes(b"")
+    assert [p.name for p in episode_paths(d)] == ["episode_00002.npz", "episode_00010.npz"]
+    assert next_episode_path(d).name == "episode_00011.npz"
+
+
+def test_demo_script_beside_a_stray_file_keeps_its_episode(tmp_path):
+    """The hostile test's case: `demo script` recorded, then crashed on episode_abc.npz and lost the episode."""
+    from typer.testing import CliRunner
+
+    from gwtool.cli.main import app
+
+    d = tmp_path / "demos"
+    d.mkdir()
+    (d / "episode_abc.npz").write_bytes(b"not mine")
+    res = CliRunner().invoke(app, ["demo", "script", "--targets", "prox-main", "--episodes", "1", "-o", str(d)])
+    assert res.exit_code == 0, res.output
+    eps = load_folder(d)
+    assert len(eps) == 1 and eps[0].success and (d / "episode_00001.npz").is_file()
+    assert (d / "episode_abc.npz").read_bytes() == b"not mine"

@@ -25,9 +25,11 @@ def script(
     from gwtool.env.env import GuidewireEnv, resolve_targets
     from gwtool.env.rollout import run_expert_episode
     from gwtool.errors import GwtoolError
+    from gwtool.fileio import check_output_folder
 
     if episodes < 1:
         raise GwtoolError("--episodes must be at least 1")
+    check_output_folder(out)  # before any episode is recorded, so none is lost
     console = Console()
     env = GuidewireEnv(phantom=phantom, stage=None, targets=targets, device=device, seed=seed)
     names = resolve_targets(env.phantom, None, targets)

@@ -25,8 +25,9 @@ def navigate(
 
     from gwtool.env.env import GuidewireEnv, resolve_targets
     from gwtool.env.rollout import path_picture, run_expert_episode
-    from gwtool.fileio import atomic_write_bytes, atomic_write_text
+    from gwtool.fileio import atomic_write_bytes, atomic_write_text, check_output_folder
 
+    check_output_folder(out)
     console = Console()
     env = GuidewireEnv(phantom=phantom, stage=None, targets=target, device=device, seed=seed)
     names = resolve_targets(env.phantom, None, target)

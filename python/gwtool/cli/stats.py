@@ -44,14 +44,21 @@ def _print_table(title: str, header: list[str], cells: list[list[str]]) -> None:
 def _out_dir(out: Path) -> Path:
     """The output folder, created if needed; a file in its place is a user error."""
     from gwtool.errors import GwtoolError
+    from gwtool.fileio import check_output_folder
 
-    if out.exists() and not out.is_dir():
-        raise GwtoolError("output path exists and is not a folder", out)
+    check_output_folder(out)
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise GwtoolError(f"cannot create output folder ({exc.strerror})", out) from None
     return out
+
+
+def _check_window(window: int) -> None:
+    from gwtool.errors import GwtoolError
+
+    if window < 1:
+        raise GwtoolError(f"--window must be at least 1 episode, not {window}")
 
 
 def summary(
@@ -64,6 +71,11 @@ def summary(
     from gwtool.stats.runs import load_runs
     from gwtool.stats.summary import display_table, summarise, to_csv, to_markdown
 
+    _check_window(window)
+    if out is not None:
+        from gwtool.fileio import check_output_folder
+
+        check_output_folder(out)
     rows = summarise(load_runs(runs), window=window)
     header, cells = display_table(rows, window)
     _print_table(f"Run summary (success-rate window {window} episodes)", header, cells)
@@ -115,6 +127,14 @@ def plot(
     from gwtool.stats.plots import plot_learning_curves, plot_success_by_target, plot_trajectories
     from gwtool.stats.runs import load_runs
 
+    _check_window(window)
+    if per_phase < 0:
+        from gwtool.errors import GwtoolError
+
+        raise GwtoolError(f"--per-phase must be at least 0, not {per_phase}")
+    from gwtool.fileio import check_output_folder
+
+    check_output_folder(out)
     loaded = load_runs(runs)
     out = _out_dir(out)
     written = plot_learning_curves(loaded, out, window) + plot_success_by_target(loaded, out, window)
@@ -139,6 +159,16 @@ def motion(
     from gwtool.stats.plots import plot_motion
     from gwtool.stats.runs import load_runs
 
+    import math
+
+    from gwtool.errors import GwtoolError
+
+    if not (math.isfinite(deadband) and deadband >= 0):
+        raise GwtoolError(f"--deadband must be a finite number of pixels >= 0, not {deadband:g}")
+    if out is not None:
+        from gwtool.fileio import check_output_folder
+
+        check_output_folder(out)
     stats = motion_by_model(load_runs(runs), deadband, progress=not as_json)
     rows = [r for m, s in stats.items() for r in s.rows(m)]
     waits = [r for m, s in stats.items() for r in s.wait_rows(m)]

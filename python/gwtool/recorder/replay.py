@@ -13,6 +13,14 @@ from gwtool.errors import GwtoolError
 from gwtool.fileio import atomic_write_bytes
 from gwtool.recorder.session import ACTION_NAMES
 _BANNER_PX = 40
+MAX_SCALE = 16  # 84 px x 16 = 1344 px frames
+MAX_FPS = 50.0  # GIF delays are whole centiseconds; 50 fps = 2 cs
+MAX_GIF_BYTES = 2**30  # RGB frames held while the GIF is encoded (a 500-step episode at scale 8: 0.7 GiB)
+
+
+def _check_scale(scale: int) -> None:
+    if not 1 <= scale <= MAX_SCALE:
+        raise GwtoolError(f"scale must be from 1 to {MAX_SCALE} (got {scale})")
 
 
 def resolve_episode_path(path: str | Path) -> Path:
@@ -33,8 +41,12 @@ def annotated_frames(episode: DemoEpisode, scale: int = 4) -> list[np.ndarray]:
     """RGB frames (T+1) of the focus window, nearest-neighbour scaled, with a text banner on top."""
     import cv2
 
-    if scale < 1:
-        raise GwtoolError(f"scale must be at least 1 (got {scale})")
+    _check_scale(scale)
+    n, h, w = episode.frames.shape
+    need = n * (h * scale + _BANNER_PX) * w * scale * 3
+    if need > MAX_GIF_BYTES:
+        raise GwtoolError(f"{n} frames at scale {scale} need {need / 2**30:.1f} GiB of images, over "
+                          f"{MAX_GIF_BYTES // 2**30} GiB; use a smaller --scale")
     out = []
     t_total = episode.steps
     for t, frame in enumerate(episode.frames):
@@ -59,12 +71,15 @@ def render_gif(episode_path: str | Path, out_path: str | Path, scale: int = 4, f
     """Write the episode as a looping GIF (atomically; a bad episode file leaves `out_path` untouched)."""
     import imageio.v3 as iio
 
-    if fps <= 0:
-        raise GwtoolError(f"fps must be positive (got {fps})")
+    if not 0 < fps <= MAX_FPS:  # NaN too
+        raise GwtoolError(f"fps must be a number in (0, {MAX_FPS:g}] (got {fps:g})")
+    _check_scale(scale)
+    out_path = Path(out_path)
+    if out_path.is_dir():
+        raise GwtoolError("output is a folder; give the GIF's file name", out_path)
     episode = load_episode(resolve_episode_path(episode_path))
     frames = annotated_frames(episode, scale)
     buf = io.BytesIO()
     iio.imwrite(buf, np.stack(frames), extension=".gif", duration=1000.0 / fps, loop=0)
-    out_path = Path(out_path)
     atomic_write_bytes(out_path, buf.getvalue())
     return out_path

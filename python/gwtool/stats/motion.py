@@ -32,7 +32,7 @@ ALL_ZONES = "all"
 
 def visible_displacements(tip_px: np.ndarray, deadband: float = 0.0) -> np.ndarray:
     """Per-command displacement (pixels) of the tip as reported by a tracker with a deadband."""
-    if deadband < 0:
+    if not deadband >= 0:  # NaN too
         raise GwtoolError(f"deadband must be >= 0 px, got {deadband}")
     tip = np.asarray(tip_px, dtype=float)
     steps = np.linalg.norm(np.diff(tip, axis=0), axis=1)
