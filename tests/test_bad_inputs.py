@@ -49,12 +49,18 @@ def replace(old: str, new: str):
     return edit
 
 
+def move_prox(x: float, y: float):
+    """prox-main moved to (x, y) (lad2d's first target)."""
+    return replace("position_px: [118.77, 95.32]", f"position_px: [{x}, {y}]")
+
+
 def _png_header_only(width: int, height: int) -> bytes:
     """A PNG that declares width x height pixels and holds one compressed row: tiny on disk."""
     def chunk(kind: bytes, data: bytes) -> bytes:
         return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(kind + data))
     ihdr = struct.pack(">IIBBBBB", width, height, 8, 0, 0, 0, 0)
-    return b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", ihdr) + chunk(b"IDAT", zlib.compress(b"\0" * (width + 1))) + chunk(b"IEND", b"")
+    row = chunk(b"IDAT", zlib.compress(b"\0" * (width + 1)))
+    return b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", ihdr) + row + chunk(b"IEND", b"")
 
 
 def _huge_mask_png(tmp: Path) -> None:
@@ -162,12 +168,15 @@ TABLE = [
         phantom(replace("mask: mask.png", "mask: sub/mask.png"))),
     # phantom.yaml: sizes and values
     Bad("subgoal-spacing-tiny", ["phantom", "build", "p"], f"{YML}: line 80: invalid field params.subgoal_spacing_px: "
-        "Input should be greater than or equal to 1", phantom(replace("subgoal_spacing_px: 20.0", "subgoal_spacing_px: 1.0e-06"))),
-    Bad("depth-inf", ["phantom", "build", "p"], f"{YML}: line 11: invalid field depth_mm: Input should be a finite number",
+        "Input should be greater than or equal to 1",
+        phantom(replace("subgoal_spacing_px: 20.0", "subgoal_spacing_px: 1.0e-06"))),
+    Bad("depth-inf", ["phantom", "build", "p"],
+        f"{YML}: line 11: invalid field depth_mm: Input should be a finite number",
         phantom(replace("depth_mm: 3.0", "depth_mm: .inf"))),
     Bad("depth-inf-load", ["navigate", "--phantom", "p", "-o", "nav"], f"{YML}: line 11: invalid field depth_mm",
         phantom(replace("depth_mm: 3.0", "depth_mm: .inf"))),
-    Bad("scale-inf", ["phantom", "build", "p"], f"{YML}: line 10: invalid field mm_per_px: Input should be a finite number",
+    Bad("scale-inf", ["phantom", "build", "p"],
+        f"{YML}: line 10: invalid field mm_per_px: Input should be a finite number",
         phantom(replace("mm_per_px: 0.25", "mm_per_px: .inf"))),
     Bad("scale-nan-load", ["navigate", "--phantom", "p", "-o", "nav"], f"{YML}: line 10: invalid field mm_per_px",
         phantom(replace("mm_per_px: 0.25", "mm_per_px: .nan"))),
@@ -189,15 +198,15 @@ TABLE = [
     Bad("mask-gigapixel", ["phantom", "show", "p"], "p/mask.png: mask is 30000x30000 px, over the 50 megapixel limit",
         _huge_mask_png),
     Bad("target-outside-lumen-build", ["phantom", "build", "p"], f"{YML}: targets.prox-main.position_px (5, 400) is "
-        "outside the lumen", phantom(replace("position_px: [118.77, 95.32]", "position_px: [5, 400]"))),
+        "outside the lumen", phantom(move_prox(5, 400))),
     Bad("target-off-image-build", ["phantom", "build", "p"], f"{YML}: targets.prox-main.position_px (900, 10) is off "
-        "the 480x480 px image", phantom(replace("position_px: [118.77, 95.32]", "position_px: [900, 10]"))),
+        "the 480x480 px image", phantom(move_prox(900, 10))),
     Bad("target-in-other-structure-build", ["phantom", "build", "p"], f"{YML}: targets.prox-main.position_px (350, "
-        "443) is", phantom(replace("position_px: [118.77, 95.32]", "position_px: [350, 443]"), mask=_with_bar)),
+        "443) is", phantom(move_prox(350, 443), mask=_with_bar)),
     Bad("target-outside-lumen-load", ["navigate", "--phantom", "p", "-o", "nav"], f"{YML}: targets.prox-main."
-        "position_px (5, 400) is outside the lumen", phantom(replace("position_px: [118.77, 95.32]", "position_px: [5, 400]"))),
+        "position_px (5, 400) is outside the lumen", phantom(move_prox(5, 400))),
     Bad("target-at-entry-load", ["navigate", "--phantom", "p", "-o", "nav"], f"{YML}: targets.prox-main.position_px: "
-        "the entry is within params.goal_radius_px", phantom(replace("position_px: [118.77, 95.32]", "position_px: [20, 64]"))),
+        "the entry is within params.goal_radius_px", phantom(move_prox(20, 64))),
     # YAML bombs and malformed YAML
     Bad("phantom-billion-laughs", ["phantom", "build", "p"], f"{YML}: line 1: YAML anchors and aliases",
         files(p=None, **{"p/phantom__yaml": LAUGHS})),
@@ -209,11 +218,14 @@ TABLE = [
         "and aliases", run_folder(LAUGHS + "model: x\n")),
     Bad("config-billion-laughs-motion", ["stats", "motion", "run"], "run/config.yaml: line 1: YAML anchors and aliases",
         run_folder(LAUGHS + "model: x\n")),
-    Bad("config-billion-laughs-summary", ["stats", "summary", "run"], "run/config.yaml: line 1: YAML anchors and aliases",
+    Bad("config-billion-laughs-summary", ["stats", "summary", "run"],
+        "run/config.yaml: line 1: YAML anchors and aliases",
         run_folder(LAUGHS)),
-    Bad("config-unclosed", ["stats", "summary", "run"], "run/config.yaml: line 2: not valid YAML", run_folder("model: [x\n")),
+    Bad("config-unclosed", ["stats", "summary", "run"], "run/config.yaml: line 2: not valid YAML",
+        run_folder("model: [x\n")),
     # demonstration files
-    Bad("demo-95GB-list", ["demo", "list", "d"], "d/episode_00001.npz: array 'frames' declares shape (13500000, 84, 84) "
+    Bad("demo-95GB-list", ["demo", "list", "d"],
+        "d/episode_00001.npz: array 'frames' declares shape (13500000, 84, 84) "
         "of uint8 (88.7 GiB)", demos(huge=True)),
     Bad("demo-95GB-replay", ["demo", "replay", "d/1", "-o", "r.gif"], "d/episode_00001.npz: array 'frames' declares",
         demos(huge=True)),
@@ -244,7 +256,8 @@ TABLE = [
         demos()),
     Bad("replay-fps-zero", ["demo", "replay", "d/1", "-o", "r.gif", "--fps", "0"], "fps must be a number in (0, 50]",
         demos()),
-    Bad("replay-scale-huge", ["demo", "replay", "d/1", "-o", "r.gif", "--scale", "100000"], "scale must be from 1 to 16",
+    Bad("replay-scale-huge", ["demo", "replay", "d/1", "-o", "r.gif", "--scale", "100000"],
+        "scale must be from 1 to 16",
         demos()),
     Bad("replay-out-folder", ["demo", "replay", "d/1", "-o", "d"], "d: output is a folder; give the GIF's file name",
         demos()),
@@ -254,15 +267,18 @@ TABLE = [
         "not a folder", files(taken="a file")),
     Bad("script-out-file", ["demo", "script", "--targets", "prox-main", "--episodes", "1", "-o", "taken"],
         "taken: output path exists and is not a folder", files(taken="a file")),
-    Bad("plot-window-0", ["stats", "plot", "run", "-o", "figs", "--window", "0"], "--window must be at least 1 episode",
+    Bad("plot-window-0", ["stats", "plot", "run", "-o", "figs", "--window", "0"],
+        "success-rate window must be >= 1 episode, got 0",
         run_folder("model: x\n")),
-    Bad("summary-window-0", ["stats", "summary", "run", "--window", "0", "-o", "out"], "--window must be at least 1",
+    Bad("summary-window-0", ["stats", "summary", "run", "--window", "0", "-o", "out"],
+        "success-rate window must be >= 1 episode, got 0",
         run_folder("model: x\n")),
     Bad("plot-out-file", ["stats", "plot", "run", "-o", "taken"], "taken: output path exists and is not a folder",
         both(run_folder("model: x\n"), files(taken="x"))),
     Bad("motion-deadband-nan", ["stats", "motion", "run", "--deadband", "nan", "-o", "m"],
-        "--deadband must be a finite number of pixels >= 0, not nan", run_folder("model: x\n")),
-    Bad("motion-deadband-negative", ["stats", "motion", "run", "--deadband", "-1"], "--deadband must be a finite number",
+        "deadband must be >= 0 px and finite, got nan", run_folder("model: x\n")),
+    Bad("motion-deadband-negative", ["stats", "motion", "run", "--deadband", "-1"],
+        "deadband must be >= 0 px and finite, got -1",
         run_folder("model: x\n")),
 ]
 

@@ -54,13 +54,6 @@ def _out_dir(out: Path) -> Path:
     return out
 
 
-def _check_window(window: int) -> None:
-    from gwtool.errors import GwtoolError
-
-    if window < 1:
-        raise GwtoolError(f"--window must be at least 1 episode, not {window}")
-
-
 def summary(
     runs: List[Path] = typer.Argument(..., help="Run folders or episodes.csv files."),
     out: Optional[Path] = typer.Option(None, "-o", "--out", help="Folder for summary.csv and summary.md."),
@@ -71,7 +64,6 @@ def summary(
     from gwtool.stats.runs import load_runs
     from gwtool.stats.summary import display_table, summarise, to_csv, to_markdown
 
-    _check_window(window)
     if out is not None:
         from gwtool.fileio import check_output_folder
 
@@ -127,7 +119,9 @@ def plot(
     from gwtool.stats.plots import plot_learning_curves, plot_success_by_target, plot_trajectories
     from gwtool.stats.runs import load_runs
 
-    _check_window(window)
+    from gwtool.stats.success import check_window
+
+    check_window(window)  # before the output folder is made
     if per_phase < 0:
         from gwtool.errors import GwtoolError
 
@@ -159,12 +153,6 @@ def motion(
     from gwtool.stats.plots import plot_motion
     from gwtool.stats.runs import load_runs
 
-    import math
-
-    from gwtool.errors import GwtoolError
-
-    if not (math.isfinite(deadband) and deadband >= 0):
-        raise GwtoolError(f"--deadband must be a finite number of pixels >= 0, not {deadband:g}")
     if out is not None:
         from gwtool.fileio import check_output_folder
 

@@ -14,6 +14,7 @@ commands still waiting at an episode's end are counted as `censored`.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Any, Callable
 
@@ -30,10 +31,15 @@ _WAIT_EDGES = np.array([1.5, 2.5, 3.5, 4.5, 5.5, 10.5])
 ALL_ZONES = "all"
 
 
+def check_deadband(deadband: float) -> None:
+    """A tracker deadband is a finite number of pixels >= 0."""
+    if not (deadband >= 0 and math.isfinite(deadband)):  # NaN fails both
+        raise GwtoolError(f"deadband must be >= 0 px and finite, got {deadband}")
+
+
 def visible_displacements(tip_px: np.ndarray, deadband: float = 0.0) -> np.ndarray:
     """Per-command displacement (pixels) of the tip as reported by a tracker with a deadband."""
-    if not deadband >= 0:  # NaN too
-        raise GwtoolError(f"deadband must be >= 0 px, got {deadband}")
+    check_deadband(deadband)
     tip = np.asarray(tip_px, dtype=float)
     steps = np.linalg.norm(np.diff(tip, axis=0), axis=1)
     if deadband == 0:
@@ -117,8 +123,7 @@ class MotionStats:
 
 def motion_stats(trajectories: list[Trajectory], deadband: float = 0.0) -> MotionStats:
     """Figure 6c/d counts pooled over the given trajectories."""
-    if deadband < 0:
-        raise GwtoolError(f"deadband must be >= 0 px, got {deadband}")
+    check_deadband(deadband)
     stats = MotionStats(deadband=float(deadband))
     for traj in trajectories:
         stats.add(traj)
@@ -140,8 +145,7 @@ def motion_by_model(runs: list[Run], deadband: float = 0.0, progress: bool = Tru
     """Figure 6c/d counts per model, pooling the trajectory files of its runs (seeds)."""
     from rich.progress import track
 
-    if deadband < 0:
-        raise GwtoolError(f"deadband must be >= 0 px, got {deadband}")
+    check_deadband(deadband)
     out: dict[str, MotionStats] = {}
     for model, members in group_runs(runs).items():
         jobs = []

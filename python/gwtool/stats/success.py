@@ -13,15 +13,22 @@ from __future__ import annotations
 
 import numpy as np
 
+from gwtool.errors import GwtoolError
+
 DEFAULT_WINDOW = 100
+
+
+def check_window(window: int) -> None:
+    """A success-rate or moving-average window is a whole number of episodes >= 1."""
+    if window < 1:
+        raise GwtoolError(f"success-rate window must be >= 1 episode, got {window}")
 
 
 def moving_success_rate(success: np.ndarray, window: int = DEFAULT_WINDOW,
                         mask: np.ndarray | None = None) -> tuple[np.ndarray, int]:
     """Trailing-window success rate at every run episode (NaN until the window is full), and the
     window actually used (min(window, number of selected episodes)). `mask` selects one target."""
-    if window < 1:
-        raise ValueError(f"window must be at least 1 episode, not {window}")
+    check_window(window)
     success = np.asarray(success, dtype=bool)
     n = len(success)
     mask = np.ones(n, dtype=bool) if mask is None else np.asarray(mask, dtype=bool)

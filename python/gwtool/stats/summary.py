@@ -19,7 +19,7 @@ import numpy as np
 
 from gwtool.errors import GwtoolError
 from gwtool.stats.runs import Run, group_runs
-from gwtool.stats.success import DEFAULT_WINDOW, first_reaching, seed_mean_rate
+from gwtool.stats.success import DEFAULT_WINDOW, check_window, first_reaching, seed_mean_rate
 from gwtool.stats.tables import to_csv  # noqa: F401  (re-exported: summary rows as CSV)
 from gwtool.stats.windows import window_slice
 
@@ -90,8 +90,7 @@ def _row(model: str, run_label: str, runs: list[Run], target: str, window: int) 
 
 def summarise(runs: list[Run], window: int = DEFAULT_WINDOW) -> list[dict[str, Any]]:
     """Rows for every run and target, followed by a group row set per model with several seeds."""
-    if window < 1:
-        raise GwtoolError(f"success-rate window must be >= 1 episode, got {window}")
+    check_window(window)
     rows: list[dict[str, Any]] = []
     for model, members in group_runs(runs).items():
         for r in members:
