@@ -107,6 +107,7 @@ def test_own_host_names_are_served_with_the_token_and_no_framing(served):
         assert status == 200 and f'content="{server.token}"'.encode() in raw
         assert dict(headers)["X-Frame-Options"] == "DENY"
         assert "frame-ancestors 'none'" in dict(headers)["Content-Security-Policy"]
+        assert dict(headers)["X-Content-Type-Options"] == "nosniff"
     assert server.refused == 0
 
 

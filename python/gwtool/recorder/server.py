@@ -125,6 +125,7 @@ class _Handler(BaseHTTPRequestHandler):
         # no other site may frame the page (a framed page would carry the token; clicks could be lured)
         self.send_header("X-Frame-Options", "DENY")
         self.send_header("Content-Security-Policy", "frame-ancestors 'none'")
+        self.send_header("X-Content-Type-Options", "nosniff")  # an error echoing a Host is JSON, never HTML
         self.end_headers()
         self.wfile.write(body)
 
