@@ -78,7 +78,8 @@ def test_validation_error_names_the_field_and_its_line():
     assert str(exc.value).startswith("d.yaml: line 4: invalid field points.1.1: Input should be a valid number")
     assert "(2 errors)" in str(exc.value)
     text = "name: x\npoints: []\ninner:\n  radius: -1\n"
-    with pytest.raises(GwtoolError, match=r"d.yaml: line 4: invalid field inner.radius: Input should be greater than 0$"):
+    expected = r"d.yaml: line 4: invalid field inner.radius: Input should be greater than 0$"
+    with pytest.raises(GwtoolError, match=expected):
         yamlio.validate(_Doc, yamlio.parse_yaml(text), "d.yaml", text)
     # a missing field: the line of the mapping that lacks it; without the text, no line
     with pytest.raises(GwtoolError, match=r"d.yaml: line 1: invalid field inner: Field required"):

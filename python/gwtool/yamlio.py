@@ -92,7 +92,8 @@ def validate(model: type[BaseModel], data: Any, path: object = None, text: str |
 
 
 def validation_error(exc: ValidationError, path: object = None, text: str | None = None) -> GwtoolError:
-    """'<file>: line N: invalid field a.b.0: <message> (k errors)' for the first error; the line when `text` is given."""
+    """'<file>: line N: invalid field a.b.0: <message> (k errors)' for the first error (the line when `text`
+    is given)."""
     err = exc.errors()[0]
     loc = list(err["loc"])
     field = ".".join(str(x) for x in loc) or "(top)"

@@ -51,7 +51,8 @@ class _Strict(BaseModel):
 
 
 class GraphParamsDoc(_Strict):
-    spur_factor: float = Field(1.6, gt=0, le=20, description="prune end branches shorter than this x junction radius + extra")
+    spur_factor: float = Field(1.6, gt=0, le=20,
+                               description="prune end branches shorter than this x junction radius + extra")
     spur_extra_px: float = Field(3.0, ge=0, le=1000)
     merge_factor: float = Field(0.8, ge=0, le=20, description="merge junctions closer than this x radius")
     smooth_sigma_px: float = Field(2.0, ge=0, le=100, description="centreline smoothing along the skeleton")
@@ -173,5 +174,6 @@ class PhantomDoc(_Strict):
     def _intervals(cls, v):
         for name, (lo, hi) in (v or {}).items():
             if not 0.0 <= lo < hi:
-                raise ValueError(f"zone {name} must be an interval 0 <= start < end along the main vessel, not [{lo}, {hi}]")
+                raise ValueError(f"zone {name} must be an interval 0 <= start < end along the main vessel, "
+                                 f"not [{lo}, {hi}]")
         return v
