@@ -15,16 +15,18 @@ Aborted human episodes are written to DIR/aborted/ so they never feed training b
 
 from __future__ import annotations
 
+import dataclasses
 import datetime as _dt
 import io
 import json
 import re
+import typing
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict
+from pydantic import BaseModel, ConfigDict, create_model
 
 from gwtool import __version__, yamlio
 from gwtool.errors import GwtoolError
@@ -36,26 +38,6 @@ FORMAT_VERSION = 1
 _ARRAYS = ("frames", "actions", "rewards", "tip_px", "key_times")
 _MAX_META_CHARS = 1_000_000
 EPISODE_NAME = re.compile(r"^episode_(\d+)\.npz$")  # other names in a demonstration folder are not episodes
-
-
-class DemoMeta(BaseModel):
-    """The episode fields of `meta` (strict types: a file that says "1" or [] where a number or flag
-    belongs is refused, naming the field); keys beyond these (steps, created, ...) are informational."""
-
-    model_config = ConfigDict(strict=True, extra="ignore")
-
-    target: str
-    source: str = ""
-    phantom: str = ""
-    phantom_hash: str = ""
-    success: bool = False
-    terminated: bool = False
-    truncated: bool = False
-    aborted: bool = False
-    terminal_reason: str = ""
-    operator: str = ""
-    seed: int | None = None
-    extra: dict[str, Any] = {}
 
 
 @dataclass
@@ -127,6 +109,23 @@ class DemoEpisode:
             "created": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
             **({"extra": self.extra} if self.extra else {}),
         }
+
+
+def _meta_model() -> type[BaseModel]:
+    """The metadata fields of DemoEpisode as a strict pydantic model: a file that says "1" or [] where a
+    number or flag belongs is refused, naming the field; other keys (steps, created, ...) are informational."""
+    hints = typing.get_type_hints(DemoEpisode)
+    spec = {}
+    for f in dataclasses.fields(DemoEpisode):
+        if f.name in _ARRAYS:
+            continue
+        default = f.default if f.default is not dataclasses.MISSING else (
+            f.default_factory() if f.default_factory is not dataclasses.MISSING else ...)
+        spec[f.name] = (hints[f.name], default)
+    return create_model("DemoMeta", __config__=ConfigDict(strict=True, extra="ignore"), **spec)
+
+
+DemoMeta = _meta_model()
 
 
 def save_episode(path: str | Path, episode: DemoEpisode) -> Path:
