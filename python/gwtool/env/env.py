@@ -3,6 +3,8 @@
 Actions Discrete(3) (forward, backward, rotate; paper "Action"), observation uint8 (4, 84, 84) focus
 windows newest last (paper "State"), rewards and episode end per the paper's "Rewards"; physics is the
 real rodsim Wire inside the phantom's lumen, reset from a snapshot plus a short random initial motion.
+The wire lives in a backend (gwtool.env.backend): the simulator by default, or a robot seen through a
+camera (`backend="robot://HOST:PORT"`), with the same task, reward and rendering code.
 """
 
 from __future__ import annotations
@@ -18,6 +20,7 @@ import numpy as np
 from gymnasium import spaces
 
 from gwtool.env.actions import FORWARD, ROTATE, RollerDrive
+from gwtool.env.backend import load_device, make_backend, project_px
 from gwtool.env.config import EnvConfig
 from gwtool.env.render import FocusRenderer, OverviewRenderer
 from gwtool.env.task import MAX_STEPS, SIM_ERROR, TaskSpec, TaskTracker
@@ -75,19 +78,6 @@ def resolve_targets(ph, stage: str | None, targets: str | Sequence[str] | None) 
     return names
 
 
-def load_device(device):
-    """A rodsim Device: the default, a Device instance, a bundled preset name or a device YAML file."""
-    from gwtool.rodsim import Device
-
-    if device is None:
-        return Device.default()
-    if isinstance(device, str) and not device.endswith((".yaml", ".yml")) and not Path(device).exists():
-        return Device.preset(device)
-    if isinstance(device, (str, Path)):
-        return Device.from_yaml(str(device))
-    return device
-
-
 def _make_env(kwargs: dict[str, Any]) -> "GuidewireEnv":
     return GuidewireEnv(**kwargs)
 
@@ -107,12 +97,17 @@ class GuidewireEnv(gym.Env):
         render_mode: str | None = None,
         max_steps: int | None = None,
         config: EnvConfig | Mapping[str, Any] | None = None,
+        backend: Any = None,
+        camera: Any = None,
+        robot: Any = None,
         **overrides: Any,
     ) -> None:
         self._init_kwargs = dict(
             phantom=phantom, stage=stage, targets=targets, device=device, seed=seed,
             render_mode=render_mode, max_steps=max_steps, config=config, **overrides,
         )
+        # backend: None/"sim" (rodsim) or "robot://HOST:PORT"; camera and robot (RobotConfig) configure a robot.
+        self._init_kwargs.update({k: v for k, v in (("backend", backend), ("camera", camera), ("robot", robot)) if v is not None})
         cfg = config if isinstance(config, EnvConfig) else EnvConfig.from_mapping(config)
         if max_steps is not None:
             overrides["max_steps"] = max_steps
@@ -130,8 +125,7 @@ class GuidewireEnv(gym.Env):
         self.target_names = resolve_targets(ph, stage, targets)
         self.stage = stage
         self.specs = {n: TaskSpec.from_target(n, ph.targets[n], cfg) for n in self.target_names}
-        self.wire = self._build_wire(ph, device, seed, cfg)
-        self._start = self.wire.snapshot()
+        self.backend = make_backend(backend, ph, device, seed, cfg, camera=camera, robot=robot)
         self.drive = RollerDrive(cfg.advance_mm, cfg.rotate_deg, cfg.max_roller_deg, cfg.initial_rotation_sign)
         self.focus = FocusRenderer(ph.mask, cfg)
         self._overview: OverviewRenderer | None = None
@@ -154,22 +148,14 @@ class GuidewireEnv(gym.Env):
         self._refresh()
 
     # -- construction -------------------------------------------------------------------------
-    def _build_wire(self, ph, device, seed, cfg: EnvConfig):
-        from gwtool.rodsim import Catheter, Lumen2D, TubeTree, Wire
+    @property
+    def wire(self):
+        """The simulator backend's rodsim Wire (None on a robot); assignable, e.g. to wrap it in tests."""
+        return getattr(self.backend, "wire", None)
 
-        dev = load_device(device)
-        if self.is_3d:
-            tubes = ph.tubes_mm
-            lumen = TubeTree(polylines_mm=[t[0] for t in tubes], radii_mm=[t[1] for t in tubes])
-            path_mm = np.asarray(ph.catheter_path_mm, dtype=np.float64)
-        else:
-            lumen = Lumen2D(np.asarray(ph.mask, dtype=bool), float(ph.mm_per_px), float(ph.depth_mm))
-            path_mm = np.asarray(ph.catheter_path_px, dtype=np.float64) * float(ph.mm_per_px)
-        cath = Catheter(path_mm=path_mm, inner_diameter_mm=float(ph.catheter_inner_diameter_mm))
-        try:
-            return Wire(dev, lumen, cath, tip_offset_mm=0.0, seed=int(seed or 0), command_duration_s=cfg.command_duration_s)
-        except ValueError as exc:
-            raise GwtoolError(f"cannot place the wire in this phantom: {exc}", getattr(ph, "id", None)) from None
+    @wire.setter
+    def wire(self, value) -> None:
+        self.backend.wire = value
 
     def __reduce__(self):
         # Pickling rebuilds a fresh environment from the constructor arguments (the wire state is not
@@ -179,20 +165,17 @@ class GuidewireEnv(gym.Env):
     # -- state ----------------------------------------------------------------------------------
     def to_px(self, points_mm) -> np.ndarray:
         """Phantom image pixels (..., 2) of world points in mm: x/mm_per_px, y/mm_per_px in 2D, the camera in 3D."""
-        p = np.asarray(points_mm, dtype=np.float64)
-        if self._camera is not None:
-            return np.asarray(self._camera.project(p.reshape(-1, 3)), dtype=np.float64).reshape(p.shape[:-1] + (2,))
-        return p[..., :2] / self.mm_per_px
+        return project_px(points_mm, self._camera, self.mm_per_px)
 
     def wire_px(self) -> np.ndarray:
         """Wire node positions (n, 2) in phantom pixels (x, y), node 0 proximal."""
-        return self.to_px(self.wire.positions)
+        return self.backend.view().wire_px
 
     def _read_wire(self) -> None:
-        pos = np.asarray(self.wire.positions)
-        self._tip_mm = pos[-1].copy()
-        self._wire_px = self.to_px(pos)
-        self._tip_px = self._wire_px[-1].copy()
+        self._view = view = self.backend.view()
+        self._tip_mm = np.asarray(view.tip_mm, dtype=np.float64).copy()
+        self._wire_px = view.wire_px
+        self._tip_px = np.asarray(view.tip_px, dtype=np.float64).copy()
 
     @property
     def task_spec(self) -> TaskSpec:
@@ -224,9 +207,8 @@ class GuidewireEnv(gym.Env):
         return np.stack(self._frames)
 
     def _info(self, wall_time_s: float = 0.0, step_sim_s: float = 0.0) -> dict[str, Any]:
-        w = self.wire
+        view = self._view
         d = self._wire_px[-1] - self._wire_px[-2]
-        flags = w.flags
         return {
             "tip_px": self._tip_px.copy(),
             "tip_mm": self._tip_mm.copy(),
@@ -234,9 +216,9 @@ class GuidewireEnv(gym.Env):
             "goal": self.task_spec.name,
             "subgoals_reached": self.task.subgoals_reached,
             "path_distance_px": self.path_distance_px(),
-            "max_wall_force": float(w.max_wall_force),
-            "stuck": bool(flags.stuck),
-            "folded": bool(flags.folded),
+            "max_wall_force": float(view.max_wall_force),
+            "stuck": bool(view.stuck),
+            "folded": bool(view.folded),
             "terminal_reason": self._reason,
             "sim_time_s": float(step_sim_s),
             "wall_time_s": float(wall_time_s),
@@ -283,15 +265,18 @@ class GuidewireEnv(gym.Env):
             if name not in self.phantom.targets:
                 raise GwtoolError(f"unknown target {name!r} (phantom has: {', '.join(self.phantom.targets)})", self.phantom.id)
             self.specs[name] = TaskSpec.from_target(name, self.phantom.targets[name], self.config)
+        from gwtool.rodsim import Command
+
         self.task.reset(self.specs[name])
-        self.wire.restore(self._start)
         self.drive.reset()
         cfg = self.config
         n_fwd = int(rng.integers(cfg.init_forward_max + 1)) if options.get("initial_motion", True) else 0
         n_rot = int(rng.integers(cfg.init_rotate_max + 1)) if options.get("initial_motion", True) else 0
-        if not self._initial_motion([FORWARD] * n_fwd + [ROTATE] * n_rot):
-            self.wire.restore(self._start)
+        initial = [Command(*self.drive.command(a)) for a in [FORWARD] * n_fwd + [ROTATE] * n_rot]
+        if not self.backend.start(initial):
             self.drive.reset()
+            if not self.backend.start([]):
+                raise GwtoolError(f"cannot bring the wire back to its start position ({self.backend.failure})")
         self._steps = 0
         self._sim_time = 0.0
         self._done = False
@@ -307,23 +292,6 @@ class GuidewireEnv(gym.Env):
             self._expert.reset()
         return self._obs(), self._info()
 
-    def _initial_motion(self, actions: list[int]) -> bool:
-        from gwtool.rodsim import Command
-
-        for a in actions:
-            adv, rot = self.drive.command(a)
-            if not self._physics_step(Command(advance_mm=adv, rotate_deg=rot)):
-                return False
-        return True
-
-    def _physics_step(self, command) -> bool:
-        """One robot command; False on a physics failure (flag or exception), never raises."""
-        try:
-            self.wire.step(command)
-            return not bool(self.wire.flags.sim_error)
-        except (RuntimeError, ArithmeticError, ValueError):
-            return False
-
     def step(self, action):
         if self._done:
             raise RuntimeError("GuidewireEnv.step() called after the episode ended; call reset()")
@@ -333,17 +301,18 @@ class GuidewireEnv(gym.Env):
 
         t0 = time.perf_counter()
         adv, rot = self.drive.command(int(action))
-        ok = self._physics_step(Command(advance_mm=adv, rotate_deg=rot))
+        ok = self.backend.apply(Command(advance_mm=adv, rotate_deg=rot))
         self._steps += 1
         step_sim = self.config.command_duration_s
         self._sim_time += step_sim
         terminated = truncated = False
         if not ok:
-            # A physics failure ends the episode as truncated: not the agent's fault, not a terminal state.
-            self.sim_errors += 1
+            # A physics failure (or a robot's safety stop) ends the episode as truncated: not the agent's
+            # fault, not a terminal state.
+            self._reason = self.backend.failure
+            self.sim_errors += self._reason == SIM_ERROR
             reward = self.config.step_reward
             truncated = True
-            self._reason = SIM_ERROR
             self._refresh_safely()
         else:
             self._refresh()
@@ -388,8 +357,14 @@ class GuidewireEnv(gym.Env):
     # -- expert ---------------------------------------------------------------------------------------
     def expert_action(self) -> int:
         """The scripted expert's action for the current state (privileged: centreline and tip pose)."""
+        if self.wire is None:
+            raise GwtoolError("the scripted expert needs the simulator's privileged state; it cannot drive a robot")
         if self._expert is None:
             from gwtool.env.expert import ScriptedExpert
 
             self._expert = ScriptedExpert(self)
         return self._expert.act()
+
+    def close(self) -> None:
+        """Release the backend (a robot's sockets, camera and log)."""
+        self.backend.close()

@@ -1,0 +1,151 @@
+"""Where GuidewireEnv's wire lives: the rodsim simulator or a real (or virtual) robot seen through a camera.
+
+A backend moves the wire by robot commands and reports what the task needs: the tip and the wire in
+phantom image pixels, and the drive's flags. The env's task, reward and rendering code is shared by
+every backend, so an agent sees the same state and earns the same rewards in simulation and on a robot.
+`backend=None | "sim"` is the simulator; `backend="robot://HOST:PORT"` is gwtool.robot.backend.RobotBackend.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Protocol, Sequence
+
+import numpy as np
+
+from gwtool.env.task import SIM_ERROR
+from gwtool.errors import GwtoolError
+
+
+@dataclass(frozen=True)
+class WireView:
+    """What a backend observed after its last command: tip and wire in phantom px, the drive's readings."""
+
+    tip_px: np.ndarray  # (2,) x, y
+    wire_px: np.ndarray  # (n, 2) from the proximal side to the tip (the last row is the tip)
+    tip_mm: np.ndarray  # (3,) world mm (NaN where a camera cannot observe it)
+    max_wall_force: float  # N; NaN when not measured
+    stuck: bool
+    folded: bool
+
+
+class Backend(Protocol):
+    """The seam between GuidewireEnv and the thing that moves the wire."""
+
+    failure: str  # why the last start/apply returned False (a terminal_reason, e.g. "sim_error")
+
+    def start(self, commands: Sequence[Any]) -> bool:
+        """Back to the start position, then the reset's initial motion (rodsim Commands); False on a failure."""
+
+    def apply(self, command: Any) -> bool:
+        """One robot command (gwtool.rodsim.Command); False on a failure (the episode is truncated)."""
+
+    def view(self) -> WireView:
+        """The observation after the last command."""
+
+    def close(self) -> None:
+        """Release what the backend holds (sockets, camera, log)."""
+
+
+class SimBackend:
+    """The rodsim Wire inside the phantom's lumen and catheter, reset from a snapshot taken at construction."""
+
+    failure = SIM_ERROR
+
+    def __init__(self, phantom, device: Any = None, seed: int | None = None, command_duration_s: float = 0.1) -> None:
+        from gwtool.rodsim import Catheter, Lumen2D, TubeTree, Wire
+
+        self.phantom = ph = phantom
+        self.is_3d = bool(getattr(ph, "is_3d", False))
+        self._camera = ph.camera if self.is_3d else None
+        self.mm_per_px = float(ph.mm_per_px)
+        dev = load_device(device)
+        if self.is_3d:
+            tubes = ph.tubes_mm
+            lumen = TubeTree(polylines_mm=[t[0] for t in tubes], radii_mm=[t[1] for t in tubes])
+            path_mm = np.asarray(ph.catheter_path_mm, dtype=np.float64)
+        else:
+            lumen = Lumen2D(np.asarray(ph.mask, dtype=bool), float(ph.mm_per_px), float(ph.depth_mm))
+            path_mm = np.asarray(ph.catheter_path_px, dtype=np.float64) * float(ph.mm_per_px)
+        cath = Catheter(path_mm=path_mm, inner_diameter_mm=float(ph.catheter_inner_diameter_mm))
+        try:
+            self.wire = Wire(dev, lumen, cath, tip_offset_mm=0.0, seed=int(seed or 0), command_duration_s=command_duration_s)
+        except ValueError as exc:
+            raise GwtoolError(f"cannot place the wire in this phantom: {exc}", getattr(ph, "id", None)) from None
+        self._start = self.wire.snapshot()
+
+    def to_px(self, points_mm) -> np.ndarray:
+        return project_px(points_mm, self._camera, self.mm_per_px)
+
+    def start(self, commands: Sequence[Any]) -> bool:
+        self.wire.restore(self._start)
+        for command in commands:
+            if not self.apply(command):
+                return False
+        return True
+
+    def apply(self, command: Any) -> bool:
+        """One command; False on a physics failure (flag or exception), never raises."""
+        try:
+            self.wire.step(command)
+            return not bool(self.wire.flags.sim_error)
+        except (RuntimeError, ArithmeticError, ValueError):
+            return False
+
+    def view(self) -> WireView:
+        pos = np.asarray(self.wire.positions)
+        wire_px = self.to_px(pos)
+        flags = self.wire.flags
+        return WireView(tip_px=wire_px[-1].copy(), wire_px=wire_px, tip_mm=pos[-1].copy(),
+                        max_wall_force=float(self.wire.max_wall_force), stuck=bool(flags.stuck), folded=bool(flags.folded))
+
+    def wire_radius_px(self) -> np.ndarray:
+        """Contact radius of each wire edge in phantom px (3D: at the edge's depth through the camera)."""
+        r_mm = np.asarray(self.wire.description.radius_mm, dtype=np.float64)
+        if self._camera is None:
+            return r_mm / self.mm_per_px
+        pos = np.asarray(self.wire.positions)
+        mid = 0.5 * (pos[1:] + pos[:-1])
+        return r_mm / np.asarray(self._camera.mm_per_px_at(mid), dtype=np.float64)
+
+    def close(self) -> None:
+        pass
+
+
+def project_px(points_mm, camera, mm_per_px: float) -> np.ndarray:
+    """Phantom image pixels (..., 2) of world points in mm: x/mm_per_px, y/mm_per_px in 2D, the camera in 3D."""
+    p = np.asarray(points_mm, dtype=np.float64)
+    if camera is not None:
+        return np.asarray(camera.project(p.reshape(-1, 3)), dtype=np.float64).reshape(p.shape[:-1] + (2,))
+    return p[..., :2] / mm_per_px
+
+
+def load_device(device):
+    """A rodsim Device: the default, a Device instance, a bundled preset name or a device YAML file."""
+    from pathlib import Path
+
+    from gwtool.rodsim import Device
+
+    if device is None:
+        return Device.default()
+    if isinstance(device, str) and not device.endswith((".yaml", ".yml")) and not Path(device).exists():
+        return Device.preset(device)
+    if isinstance(device, (str, Path)):
+        return Device.from_yaml(str(device))
+    return device
+
+
+def make_backend(backend: Any, phantom, device: Any, seed: int | None, config, camera: Any = None,
+                 robot: Any = None) -> Any:
+    """The backend named by GuidewireEnv's `backend` argument: None/"sim", "robot://HOST:PORT", or an object."""
+    if backend is None or backend == "sim":
+        if camera is not None or robot is not None:
+            raise GwtoolError("camera= and robot= apply only to a robot backend (backend='robot://HOST:PORT')")
+        return SimBackend(phantom, device, seed, config.command_duration_s)
+    if isinstance(backend, str):
+        if backend.startswith(("robot://", "robot+tcp://")):
+            from gwtool.robot.backend import RobotBackend
+
+            return RobotBackend(backend, phantom, camera=camera, config=robot, env_config=config)
+        raise GwtoolError(f"unknown backend {backend!r} (use 'sim', 'robot://HOST:PORT' or 'robot+tcp://HOST:PORT')")
+    return backend
