@@ -1,0 +1,222 @@
+"""The camera tip tracker: segment the wire in a frame, follow it from the ostium to its free end, report the tip.
+
+Per frame (paper "State": the real system drew its state from segmentation):
+1. resample the frame onto the phantom's image grid through the registration;
+2. wire-ness = relative darkening of the brightest channel against a background frame taken with the
+   wire retracted into the catheter (after each RESET), with the frame's overall gain divided out:
+   the wire is dark in every channel, so it darkens whatever the dye colour, the vessel width or the
+   uneven light, while glare only brightens; the background follows slow light changes away from the wire;
+3. keep darkening above a robust noise threshold (median + k x 1.4826 MAD over the lumen, at least
+   `min_darkening`) inside the lumen mask (slightly dilated), open away specks;
+4. follow the wire from the ostium: geodesic distance inside the wire mask, dilated by `gap_px` so
+   glare or blur gaps are bridged (scikit-image MCP), seeded at wire pixels near the phantom's entry;
+   the catheter outside the lumen and unconnected clutter never enter;
+5. the tip is the centroid of the wire pixels within one wire width of the largest geodesic distance
+   (the free end, even when the wire has folded back); the wire polyline is the centroid of each
+   `step_px` of geodesic distance, ending at the tip;
+6. no wire in the lumen right after a reset (or next to the ostium) means the tip is at the ostium;
+   a tracker deadband holds the reported tip until it has moved more than `deadband_px` (issue 13 logs
+   it); the tracker reports a loss when the wire disappears elsewhere or the tip jumps implausibly far.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field
+
+from gwtool.camera.registration import Registration
+
+
+class TrackerConfig(BaseModel):
+    """Tip tracker settings (pixels are phantom image px)."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    wire_diameter_mm: float = Field(0.89, gt=0, description="guidewire outer diameter (0.035 in)")
+    threshold_sigma: float = Field(6.0, gt=0, description="darkening threshold in robust noise sd above the median")
+    min_darkening: float = Field(0.22, gt=0, lt=1, description="the threshold never goes below this relative darkening")
+    background_rate: float = Field(0.05, ge=0, le=1, description="per frame, away from the wire (slow light changes)")
+    lumen_margin_px: int = Field(2, ge=0, description="wire searched inside the lumen dilated by this")
+    speck_px: int = Field(2, ge=1, description="specks narrower than this are noise (morphological opening)")
+    gap_px: int = Field(3, ge=0, description="gaps along the wire up to about twice this are bridged")
+    entry_radius_px: float = Field(14.0, gt=0, description="the wire must pass within this of the ostium")
+    step_px: float = Field(3.0, gt=0, description="spacing of the reported wire polyline")
+    max_jump_px: float = Field(40.0, gt=0, description="a tip farther than this from the last one is a loss")
+    deadband_px: float = Field(1.0, ge=0, description="the reported tip moves only when it moved more than this")
+    fold_angle_deg: float = Field(120.0, gt=0, le=180, description="folded: a tangent this far from the tip's")
+    fold_window_px: float = Field(40.0, gt=0, description="... within this arc length from the tip")
+
+
+@dataclass(frozen=True)
+class Track:
+    """One frame's result: ok, the reported tip, the raw tip, the wire polyline (entry side first) and flags."""
+
+    ok: bool
+    tip_px: np.ndarray  # (2,) reported (deadband applied); NaN when lost
+    raw_tip_px: np.ndarray  # (2,) this frame's estimate
+    wire_px: np.ndarray  # (k, 2) from the ostium to the tip (without the catheter path)
+    folded: bool = False
+    reason: str = ""  # why ok is False
+
+
+class TipTracker:
+    """Tracks the wire's tip in camera frames of one phantom through one registration."""
+
+    def __init__(self, phantom, registration: Registration, config: TrackerConfig | None = None) -> None:
+        self.config = cfg = config or TrackerConfig()
+        self.phantom = phantom
+        self.registration = registration
+        mask = np.asarray(phantom.mask, dtype=bool)
+        self.shape = mask.shape
+        self.width_px = cfg.wire_diameter_mm / float(_mm_per_px(phantom))
+        grow = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * cfg.lumen_margin_px + 1,) * 2)
+        self.region = cv2.dilate(mask.astype(np.uint8), grow) > 0
+        self._gap = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * cfg.gap_px + 1,) * 2) if cfg.gap_px else None
+        self.entry_px = np.asarray(phantom.entry_px, np.float64)
+        self.catheter_px = np.asarray(phantom.catheter_path_px, np.float64).reshape(-1, 2)
+        self._speck = np.ones((cfg.speck_px, cfg.speck_px), np.uint8)
+        self._speck3 = np.ones((cfg.speck_px + 2, cfg.speck_px + 2), np.uint8)
+        self._near = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (int(4 * self.width_px) | 1,) * 2)
+        self._last: np.ndarray | None = None  # last reported tip
+        self.background: np.ndarray | None = None
+
+    def reset(self, background: np.ndarray | None = None) -> None:
+        """A new episode: forget the tip; `background` is a frame with the wire retracted into the catheter."""
+        self._last = None
+        if background is not None:
+            self.background = self._brightness(background)
+
+    # -- the steps -------------------------------------------------------------------------------------
+    def _brightness(self, frame: np.ndarray) -> np.ndarray:
+        """Brightest channel of the registered frame (float32, phantom grid), lightly smoothed against noise."""
+        if frame.ndim == 3:
+            b, g, r = cv2.split(frame[..., :3])
+            frame = cv2.max(cv2.max(b, g), r)
+        v = self.registration.warp(frame).astype(np.float32)
+        return cv2.GaussianBlur(v, (0, 0), 0.7) + 1.0
+
+    def response(self, frame: np.ndarray) -> np.ndarray:
+        """Relative darkening (float32, phantom grid) of `frame` against the background, gain divided out."""
+        v = self._brightness(frame)
+        if self.background is None:
+            self.background = v  # without a reset frame the first frame is the background
+        ratio = v / self.background
+        gain = float(np.median(ratio[self.region]))
+        self._frame_v = v
+        return 1.0 - ratio / max(gain, 1e-6)
+
+    def segment(self, response: np.ndarray) -> np.ndarray:
+        """Boolean wire mask: darkening above the robust threshold inside the lumen, specks removed."""
+        cfg = self.config
+        vals = response[self.region]
+        med = float(np.median(vals))
+        mad = float(np.median(np.abs(vals - med)))
+        thr = max(cfg.min_darkening, med + cfg.threshold_sigma * 1.4826 * mad)
+        wire = ((response > thr) & self.region).astype(np.uint8)
+        # Opening removes specks; growing what survives back into the raw mask keeps the wire's thin end cap.
+        core = cv2.dilate(cv2.morphologyEx(wire, cv2.MORPH_OPEN, self._speck), self._speck3)
+        return (wire & core) > 0
+
+    def _follow_light(self, wire: np.ndarray) -> None:
+        """Blend the frame into the background away from the wire (slow light changes, not the wire)."""
+        rate = self.config.background_rate
+        if rate <= 0:
+            return
+        away = 1 - cv2.dilate(wire.astype(np.uint8), self._near)
+        cv2.accumulateWeighted(self._frame_v, self.background, rate, mask=away)
+
+    def track(self, frame: np.ndarray) -> Track:
+        """Find the wire and its tip in one camera frame (BGR or grey)."""
+        from skimage.graph import MCP_Geometric
+
+        cfg = self.config
+        resp = self.response(frame)
+        wire = self.segment(resp)
+        self._follow_light(wire)
+        ys, xs = np.nonzero(wire)
+        if len(xs) == 0:
+            return self._at_ostium("no wire in the lumen")
+        # Work in the wire's bounding box (plus the gap) to keep the geodesic search small.
+        pad = cfg.gap_px + 2
+        x0, y0 = max(int(xs.min()) - pad, 0), max(int(ys.min()) - pad, 0)
+        x1, y1 = min(int(xs.max()) + pad + 1, self.shape[1]), min(int(ys.max()) + pad + 1, self.shape[0])
+        sub = wire[y0:y1, x0:x1].astype(np.uint8)
+        bridged = cv2.dilate(sub, self._gap) if self._gap is not None else sub
+        r2 = (xs - self.entry_px[0]) ** 2 + (ys - self.entry_px[1]) ** 2
+        if r2.min() > cfg.entry_radius_px**2:
+            return self._at_ostium("no wire leaves the ostium")
+        # Seeds: the wire pixels closest to the ostium, where the wire leaves the catheter.
+        near = np.sqrt(r2) <= np.sqrt(r2.min()) + 1.5
+        seeds = np.stack([ys[near] - y0, xs[near] - x0], axis=1)
+        costs = np.where(bridged > 0, 1.0, np.inf)
+        dist, _ = MCP_Geometric(costs, fully_connected=True).find_costs(seeds.tolist())
+        on = sub > 0
+        d = np.where(on & np.isfinite(dist), dist, -1.0)
+        dmax = float(d.max())
+        if dmax < 0:
+            return self._at_ostium("no wire leaves the ostium")
+        w = max(self.width_px, 1.0)
+        end = d >= dmax - w
+        ey, ex = np.nonzero(end)
+        weight = np.maximum(resp[y0:y1, x0:x1][end].astype(np.float64), 1e-6)
+        raw = np.array([np.average(ex, weights=weight) + x0, np.average(ey, weights=weight) + y0])
+        wire_px = self._polyline(d, x0, y0, raw)
+        if self._last is not None and np.hypot(*(raw - self._last)) > cfg.max_jump_px:
+            return self._lost(f"tip jumped {np.hypot(*(raw - self._last)):.0f} px (> {cfg.max_jump_px:g})", raw)
+        if self._last is None or np.hypot(*(raw - self._last)) > cfg.deadband_px:
+            self._last = raw
+        tip = self._last.copy()
+        wire_px[-1] = tip
+        return Track(True, tip, raw, wire_px, folded=self._folded(wire_px))
+
+    def _polyline(self, d: np.ndarray, x0: int, y0: int, tip: np.ndarray) -> np.ndarray:
+        """Centroids of the wire pixels per `step_px` of geodesic distance, ending at the tip."""
+        ys, xs = np.nonzero(d >= 0)
+        bins = (d[ys, xs] // self.config.step_px).astype(np.int64)
+        count = np.bincount(bins)
+        keep = count > 0
+        cx = np.bincount(bins, weights=xs)[keep] / count[keep] + x0
+        cy = np.bincount(bins, weights=ys)[keep] / count[keep] + y0
+        pts = np.stack([cx, cy], axis=1)
+        # The end cap's bins are replaced by the tip itself.
+        pts = pts[np.linalg.norm(pts - tip, axis=1) > 0.5 * self.config.step_px]
+        return np.vstack([pts, tip[None]])
+
+    def _folded(self, wire_px: np.ndarray) -> bool:
+        """The wire doubled back: a tangent within fold_window_px of the tip turns more than fold_angle_deg away."""
+        cfg = self.config
+        if len(wire_px) < 4:
+            return False
+        seg = np.diff(wire_px[::-1], axis=0)  # from the tip backwards
+        length = np.linalg.norm(seg, axis=1)
+        ok = length > 1e-9
+        seg, length = seg[ok], length[ok]
+        if len(seg) < 3:
+            return False
+        t = seg / length[:, None]
+        s = np.cumsum(length)
+        tip_t = t[0] if length[0] >= 2 else np.mean(t[:2], axis=0)
+        inside = s <= cfg.fold_window_px
+        cosang = t[inside] @ (tip_t / np.linalg.norm(tip_t))
+        return bool(np.any(cosang < np.cos(np.radians(cfg.fold_angle_deg))))
+
+    def _at_ostium(self, reason: str) -> Track:
+        """No wire seen in the lumen: the tip is at the ostium if it was there (or unknown, after a reset), else lost."""
+        if self._last is not None and np.hypot(*(self._last - self.entry_px)) > self.config.entry_radius_px:
+            return self._lost(reason)
+        self._last = self.entry_px.copy()
+        return Track(True, self.entry_px.copy(), self.entry_px.copy(), self.entry_px[None].copy())
+
+    def _lost(self, reason: str, raw: np.ndarray | None = None) -> Track:
+        nan = np.full(2, np.nan)
+        return Track(False, nan, nan if raw is None else raw, np.zeros((0, 2)), reason=reason)
+
+
+def _mm_per_px(phantom) -> float:
+    """Phantom image mm per px near the ostium (3D phantoms: the camera's scale at the entry)."""
+    if getattr(phantom, "is_3d", False):
+        return float(phantom.camera.mm_per_px_at(np.asarray(phantom.entry_mm, float)[None])[0])
+    return float(phantom.mm_per_px)
