@@ -117,8 +117,9 @@ class SyntheticCamera:
         jx, jy = cx - c, cy - c
         return np.sqrt(np.abs(jx[:, 0] * jy[:, 1] - jx[:, 1] * jy[:, 0]))
 
-    def render(self, wire_px, radius_px, seed: int = 0) -> np.ndarray:
-        """A BGR uint8 frame with the wire (nodes (n, 2) phantom px; radius per edge (n-1,) or scalar, phantom px)."""
+    def render(self, wire_px, radius_px, seed: int = 0, glare: tuple[Glare, ...] = ()) -> np.ndarray:
+        """A BGR uint8 frame with the wire (nodes (n, 2) phantom px; radius per edge (n-1,) or scalar, phantom px);
+        `glare` adds highlights to the style's own."""
         st = self.style
         rng = np.random.default_rng(seed)
         wire_px = np.asarray(wire_px, np.float64).reshape(-1, 2)
@@ -128,6 +129,13 @@ class SyntheticCamera:
         mid = 0.5 * (wire_px[1:] + wire_px[:-1]) if len(wire_px) > 1 else wire_px
         r_cam = radius * self.local_scale(mid)
         r_mean = float(np.mean(r_cam)) if len(r_cam) else 1.0
+        if len(cam) >= 2:
+            # The wire ends at its last node: its rounded end's apex, so the last segment stops a radius short.
+            d = cam[-1] - cam[-2]
+            n = float(np.hypot(*d))
+            if n > 1e-9:
+                cam = cam.copy()
+                cam[-1] = cam[-1] - d / n * min(r_cam[-1], 0.9 * n)
         box = self._box(np.vstack([cam, cam + [1.2 * r_mean, 1.6 * r_mean]]), float(r_cam.max()) + 4 * r_mean + 4)
         if box is not None:
             # Soft shadow, then the shaded cylinder: dark coat tinted by the dye around it, a specular stripe
@@ -146,7 +154,7 @@ class SyntheticCamera:
             (x0, y0, x1, y1), alpha, colour = self._catheter_layer
             sub = img[y0:y1, x0:x1]
             img[y0:y1, x0:x1] = sub * (1 - alpha) + colour * alpha
-        spots = list(st.glare) + [Glare(*rng.uniform(0, self.phantom_size), rng.uniform(3, 8), rng.uniform(0.3, 0.7))
+        spots = list(st.glare) + list(glare) + [Glare(*rng.uniform(0, self.phantom_size), rng.uniform(3, 8), rng.uniform(0.3, 0.7))
                                   for _ in range(st.random_glare)]
         for g in spots:
             (gx, gy), = self.to_camera([[g.x_px, g.y_px]])
@@ -157,7 +165,7 @@ class SyntheticCamera:
         # cv2's generator (thread-local, seeded per frame) is ~5x faster than numpy's for a whole frame.
         cv2.setRNGSeed(int(rng.integers(1 << 31)))
         noise = np.empty_like(img)
-        cv2.randn(noise, 0.0, float(st.noise_sigma))
+        cv2.randn(noise, (0.0,) * 3, (float(st.noise_sigma),) * 3)  # per-channel mean and sd
         img += noise
         return cv2.convertScaleAbs(img, alpha=gain, beta=0.5)
 

@@ -5,15 +5,16 @@ Per frame (paper "State": the real system drew its state from segmentation):
 2. wire-ness = relative darkening of the brightest channel against a background frame taken with the
    wire retracted into the catheter (after each RESET), with the frame's overall gain divided out:
    the wire is dark in every channel, so it darkens whatever the dye colour, the vessel width or the
-   uneven light, while glare only brightens; the background follows slow light changes away from the wire;
+   uneven light; glare (light added over the wire and its surround alike) is estimated by a closing wider
+   than the wire and taken off first; the background follows slow light changes away from the wire;
 3. keep darkening above a robust noise threshold (median + k x 1.4826 MAD over the lumen, at least
    `min_darkening`) inside the lumen mask (slightly dilated), open away specks;
 4. follow the wire from the ostium: geodesic distance inside the wire mask, dilated by `gap_px` so
    glare or blur gaps are bridged (scikit-image MCP), seeded at wire pixels near the phantom's entry;
    the catheter outside the lumen and unconnected clutter never enter;
-5. the tip is the centroid of the wire pixels within one wire width of the largest geodesic distance
-   (the free end, even when the wire has folded back); the wire polyline is the centroid of each
-   `step_px` of geodesic distance, ending at the tip;
+5. the free end is where the geodesic distance is largest (even when the wire has folded back); the tip
+   is found sub-pixel along the wire's last direction where the darkening falls to half the shaft's;
+   the wire polyline is the centroid of each `step_px` of geodesic distance, ending at the tip;
 6. no wire in the lumen right after a reset (or next to the ostium) means the tip is at the ostium;
    a tracker deadband holds the reported tip until it has moved more than `deadband_px` (issue 13 logs
    it); the tracker reports a loss when the wire disappears elsewhere or the tip jumps implausibly far.
@@ -27,6 +28,8 @@ import cv2
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
+from skimage.filters import apply_hysteresis_threshold
+
 from gwtool.camera.registration import Registration
 
 
@@ -38,6 +41,7 @@ class TrackerConfig(BaseModel):
     wire_diameter_mm: float = Field(0.89, gt=0, description="guidewire outer diameter (0.035 in)")
     threshold_sigma: float = Field(6.0, gt=0, description="darkening threshold in robust noise sd above the median")
     min_darkening: float = Field(0.22, gt=0, lt=1, description="the threshold never goes below this relative darkening")
+    glare_excess: float = Field(0.15, gt=0, description="glare this bright (relative) may hide the wire: passable")
     background_rate: float = Field(0.05, ge=0, le=1, description="per frame, away from the wire (slow light changes)")
     lumen_margin_px: int = Field(2, ge=0, description="wire searched inside the lumen dilated by this")
     speck_px: int = Field(2, ge=1, description="specks narrower than this are noise (morphological opening)")
@@ -77,6 +81,8 @@ class TipTracker:
         self._gap = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * cfg.gap_px + 1,) * 2) if cfg.gap_px else None
         self.entry_px = np.asarray(phantom.entry_px, np.float64)
         self.catheter_px = np.asarray(phantom.catheter_path_px, np.float64).reshape(-1, 2)
+        k = int(2 * round(1.5 * self.width_px) + 1)
+        self._glare = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (k, k))
         self._speck = np.ones((cfg.speck_px, cfg.speck_px), np.uint8)
         self._speck3 = np.ones((cfg.speck_px + 2, cfg.speck_px + 2), np.uint8)
         self._near = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (int(4 * self.width_px) | 1,) * 2)
@@ -106,7 +112,14 @@ class TipTracker:
         ratio = v / self.background
         gain = float(np.median(ratio[self.region]))
         self._frame_v = v
-        return 1.0 - ratio / max(gain, 1e-6)
+        # Glare adds light over the wire as over its surround: a closing wider than the wire fills the wire's
+        # dip with the surround's level, and whatever of that stands above the frame's gain is the glare,
+        # taken off before the darkening is measured.
+        excess = cv2.morphologyEx(ratio, cv2.MORPH_CLOSE, self._glare) - gain
+        np.maximum(excess, 0.0, out=excess)
+        # Where glare is strong or the sensor saturates the wire may be invisible: passable when following it.
+        self._hidden = (excess > self.config.glare_excess) | (v >= 250.0)
+        return 1.0 - (ratio - excess) / max(gain, 1e-6)
 
     def segment(self, response: np.ndarray) -> np.ndarray:
         """Boolean wire mask: darkening above the robust threshold inside the lumen, specks removed."""
@@ -114,8 +127,14 @@ class TipTracker:
         vals = response[self.region]
         med = float(np.median(vals))
         mad = float(np.median(np.abs(vals - med)))
-        thr = max(cfg.min_darkening, med + cfg.threshold_sigma * 1.4826 * mad)
-        wire = ((response > thr) & self.region).astype(np.uint8)
+        sd = 1.4826 * mad
+        thr = max(cfg.min_darkening, med + cfg.threshold_sigma * sd)
+        # Hysteresis: weaker darkening counts where it touches the strong wire (a faint, blurred or glared end).
+        low = max(0.5 * cfg.min_darkening, med + 0.5 * cfg.threshold_sigma * sd)
+        weak = (response > low) & self.region
+        strong = (response > thr) & weak
+        wire = apply_hysteresis_threshold(np.where(weak, response, 0.0), low, thr) if strong.any() else strong
+        wire = wire.astype(np.uint8)
         # Opening removes specks; growing what survives back into the raw mask keeps the wire's thin end cap.
         core = cv2.dilate(cv2.morphologyEx(wire, cv2.MORPH_OPEN, self._speck), self._speck3)
         return (wire & core) > 0
@@ -151,7 +170,8 @@ class TipTracker:
         # Seeds: the wire pixels closest to the ostium, where the wire leaves the catheter.
         near = np.sqrt(r2) <= np.sqrt(r2.min()) + 1.5
         seeds = np.stack([ys[near] - y0, xs[near] - x0], axis=1)
-        costs = np.where(bridged > 0, 1.0, np.inf)
+        passable = (bridged > 0) | (self._hidden[y0:y1, x0:x1] & self.region[y0:y1, x0:x1])
+        costs = np.where(passable, 1.0, np.inf)
         dist, _ = MCP_Geometric(costs, fully_connected=True).find_costs(seeds.tolist())
         on = sub > 0
         d = np.where(on & np.isfinite(dist), dist, -1.0)
@@ -162,8 +182,10 @@ class TipTracker:
         end = d >= dmax - w
         ey, ex = np.nonzero(end)
         weight = np.maximum(resp[y0:y1, x0:x1][end].astype(np.float64), 1e-6)
-        raw = np.array([np.average(ex, weights=weight) + x0, np.average(ey, weights=weight) + y0])
-        wire_px = self._polyline(d, x0, y0, raw)
+        coarse = np.array([np.average(ex, weights=weight) + x0, np.average(ey, weights=weight) + y0])
+        wire_px = self._polyline(d, x0, y0, coarse)
+        raw = self._wire_end(resp, wire_px)
+        wire_px[-1] = raw
         if self._last is not None and np.hypot(*(raw - self._last)) > cfg.max_jump_px:
             return self._lost(f"tip jumped {np.hypot(*(raw - self._last)):.0f} px (> {cfg.max_jump_px:g})", raw)
         if self._last is None or np.hypot(*(raw - self._last)) > cfg.deadband_px:
@@ -171,6 +193,44 @@ class TipTracker:
         tip = self._last.copy()
         wire_px[-1] = tip
         return Track(True, tip, raw, wire_px, folded=self._folded(wire_px))
+
+    def _wire_end(self, resp: np.ndarray, wire_px: np.ndarray) -> np.ndarray:
+        """Sub-pixel wire end: along the wire's last direction, where the darkening falls to half the shaft's.
+
+        The visible end of the wire is its tip; the half level is where a blurred edge lies whatever the
+        blur, so the estimate does not depend on the segmentation threshold.
+        """
+        from scipy.ndimage import map_coordinates
+
+        w = max(self.width_px, 1.0)
+        coarse = wire_px[-1]
+        back = wire_px[np.linalg.norm(wire_px - coarse, axis=1) >= 2.0 * w]
+        if len(back) == 0:
+            return coarse
+        u = coarse - back[-1]
+        u /= np.linalg.norm(u)
+        n = np.array([-u[1], u[0]])
+        s = np.arange(-3.0 * w, 2.5 * w, 0.25)
+        lateral = np.array([-0.25, 0.0, 0.25]) * w
+        pts = coarse + s[:, None, None] * u + lateral[None, :, None] * n  # (S, 3, 2)
+        prof = map_coordinates(resp, [pts[..., 1].ravel(), pts[..., 0].ravel()], order=1, mode="nearest")
+        prof = prof.reshape(len(s), len(lateral)).mean(axis=1)
+        level = float(np.median(prof[s <= -1.0 * w]))
+        if not level > 0:
+            return coarse
+        above = prof >= 0.5 * level
+        inside = np.flatnonzero(above & (s <= 0))
+        if len(inside) == 0:
+            return coarse
+        k = inside[-1]
+        while k + 1 < len(s) and above[k + 1]:
+            k += 1
+        if k + 1 >= len(s):
+            return coarse
+        # Linear interpolation of the half-level crossing between samples k and k+1.
+        a, b = prof[k] - 0.5 * level, prof[k + 1] - 0.5 * level
+        t = a / (a - b) if a != b else 0.0
+        return coarse + (s[k] + t * (s[k + 1] - s[k])) * u
 
     def _polyline(self, d: np.ndarray, x0: int, y0: int, tip: np.ndarray) -> np.ndarray:
         """Centroids of the wire pixels per `step_px` of geodesic distance, ending at the tip."""
