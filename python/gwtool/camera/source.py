@@ -66,18 +66,22 @@ class FolderSource:
         self.index = 0
 
     def read(self) -> np.ndarray:
-        from gwtool.phantom.image_io import read_image
-
         if self.index >= len(self.files):
             raise GwtoolError(f"no more frames (all {len(self.files)} images read)", self.folder)
-        path = self.files[self.index]
         self.index += 1
-        img = read_image(path)  # float32 RGB or grey in [0, 1], size-checked, one-line errors
-        img = np.repeat(img[..., None], 3, axis=2) if img.ndim == 2 else img[..., ::-1]
-        return (np.clip(img, 0, 1) * 255 + 0.5).astype(np.uint8)
+        return read_frame(self.files[self.index - 1])
 
     def close(self) -> None:
         pass
+
+
+def read_frame(path: str | Path) -> np.ndarray:
+    """One image file as a BGR uint8 frame (size-checked, one-line errors naming the file)."""
+    from gwtool.phantom.image_io import read_image
+
+    img = read_image(path)  # float32 RGB or grey in [0, 1]
+    img = np.repeat(img[..., None], 3, axis=2) if img.ndim == 2 else img[..., ::-1]
+    return (np.clip(img, 0, 1) * 255 + 0.5).astype(np.uint8)
 
 
 class RobotStreamSource:

@@ -8,7 +8,7 @@ Per frame (paper "State": the real system drew its state from segmentation):
    uneven light; glare (light added over the wire and its surround alike) is estimated by a closing wider
    than the wire and taken off first; the background follows slow light changes away from the wire;
 3. keep darkening above a robust noise threshold (median + k x 1.4826 MAD over the lumen, at least
-   `min_darkening`) inside the lumen mask (slightly dilated), open away specks;
+   `min_darkening`) inside the lumen mask (slightly dilated) minus the catheter's footprint, open away specks;
 4. follow the wire from the ostium: geodesic distance inside the wire mask, dilated by `gap_px` so
    glare or blur gaps are bridged (scikit-image MCP), seeded at wire pixels near the phantom's entry;
    the catheter outside the lumen and unconnected clutter never enter;
@@ -44,6 +44,7 @@ class TrackerConfig(BaseModel):
     glare_excess: float = Field(0.15, gt=0, description="glare this bright (relative) may hide the wire: passable")
     background_rate: float = Field(0.05, ge=0, le=1, description="per frame, away from the wire (slow light changes)")
     lumen_margin_px: int = Field(2, ge=0, description="wire searched inside the lumen dilated by this")
+    catheter_outer_mm: float = Field(2.0, ge=0, description="guiding catheter outer diameter (6 Fr); its footprint is skipped")
     speck_px: int = Field(2, ge=1, description="specks narrower than this are noise (morphological opening)")
     gap_px: int = Field(3, ge=0, description="gaps along the wire up to about twice this are bridged")
     entry_radius_px: float = Field(14.0, gt=0, description="the wire must pass within this of the ostium")
@@ -77,10 +78,13 @@ class TipTracker:
         self.shape = mask.shape
         self.width_px = cfg.wire_diameter_mm / float(_mm_per_px(phantom))
         grow = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * cfg.lumen_margin_px + 1,) * 2)
-        self.region = cv2.dilate(mask.astype(np.uint8), grow) > 0
         self._gap = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * cfg.gap_px + 1,) * 2) if cfg.gap_px else None
         self.entry_px = np.asarray(phantom.entry_px, np.float64)
         self.catheter_px = np.asarray(phantom.catheter_path_px, np.float64).reshape(-1, 2)
+        # The wire inside the catheter is not the free wire: the catheter's footprint (up to its tip at the
+        # ostium, no further) is left out of the search.
+        self.region = (cv2.dilate(mask.astype(np.uint8), grow) > 0) & ~self._catheter_footprint(
+            0.5 * cfg.catheter_outer_mm / float(_mm_per_px(phantom)))
         k = int(2 * round(1.5 * self.width_px) + 1)
         self._glare = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (k, k))
         self._speck = np.ones((cfg.speck_px, cfg.speck_px), np.uint8)
@@ -88,6 +92,18 @@ class TipTracker:
         self._near = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (int(4 * self.width_px) | 1,) * 2)
         self._last: np.ndarray | None = None  # last reported tip
         self.background: np.ndarray | None = None
+
+    def _catheter_footprint(self, radius_px: float) -> np.ndarray:
+        """Pixels covered by the catheter, whose rounded end stops at the ostium (bool, phantom grid)."""
+        out = np.zeros(self.shape, np.uint8)
+        path = self.catheter_px.copy()
+        if len(path) < 2 or radius_px <= 0:
+            return out > 0
+        d = path[-1] - path[-2]
+        path[-1] = path[-1] - d / max(np.hypot(*d), 1e-9) * min(radius_px, 0.9 * np.hypot(*d))
+        pts = np.round(np.clip(path, -1e5, 1e5) * 16).astype(np.int32)
+        cv2.polylines(out, [pts], False, 1, max(1, int(round(2 * radius_px))), cv2.LINE_8, 4)
+        return out > 0
 
     def reset(self, background: np.ndarray | None = None) -> None:
         """A new episode: forget the tip; `background` is a frame with the wire retracted into the catheter."""

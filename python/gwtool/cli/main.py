@@ -31,6 +31,7 @@ _COMMAND_MODULES = (
     "gwtool.cli.demo_export",
     "gwtool.cli.train",
     "gwtool.cli.stats",
+    "gwtool.cli.robot",
 )
 
 
@@ -44,7 +45,8 @@ def _register_all() -> None:
                 continue
             raise
         module.register(**groups)
-    for group in groups.values():
+    # Sub-apps a module adds itself (app.add_typer) are wrapped too.
+    for group in {id(g): g for g in [*groups.values(), *(i.typer_instance for i in app.registered_groups)]}.values():
         for info in group.registered_commands:
             info.callback = _user_errors(info.callback)
 
