@@ -18,6 +18,7 @@ from gwtool.camera.registration import reference_image
 
 _SS = 4  # supersampling of the wire and catheter drawing (0.25 px steps)
 _SHIFT = 3  # fixed-point bits of cv2 drawing coordinates
+_NOISE_PAD = 97  # the noise field is this much larger than a frame (offsets per frame)
 
 
 @dataclass(frozen=True)
@@ -96,6 +97,10 @@ class SyntheticCamera:
                                         borderMode=cv2.BORDER_CONSTANT, borderValue=self.style.bench_rgb)
         self._catheter_px = self._catheter_path()
         self._catheter_layer = self._catheter()
+        rng = np.random.default_rng(12345)
+        h, w = self.size[1], self.size[0]
+        self._noise = np.round(255.0 * self.style.noise_sigma *
+                               rng.standard_normal((h + _NOISE_PAD, w + _NOISE_PAD, 3))).astype(np.int16)
 
     def _catheter_path(self) -> np.ndarray:
         ph, st = self.phantom, self.style
@@ -159,15 +164,17 @@ class SyntheticCamera:
         for g in spots:
             (gx, gy), = self.to_camera([[g.x_px, g.y_px]])
             self._add_gauss(img, gx, gy, g.radius_px * self.local_scale([[g.x_px, g.y_px]])[0], g.strength)
-        if st.blur_px > 0:
-            img = cv2.GaussianBlur(img, (0, 0), st.blur_px)
+        # Light (with the frame's flicker) -> 8-bit optics blur -> sensor noise added after the optics: a window of
+        # a larger precomputed noise field at a random offset per frame (fresh deviates per frame cost more than
+        # the rest of the rendering).
         gain = 255.0 * (1.0 + st.flicker * float(rng.standard_normal()))
-        # cv2's generator (thread-local, seeded per frame) is ~5x faster than numpy's for a whole frame.
-        cv2.setRNGSeed(int(rng.integers(1 << 31)))
-        noise = np.empty_like(img)
-        cv2.randn(noise, (0.0,) * 3, (float(st.noise_sigma),) * 3)  # per-channel mean and sd
-        img += noise
-        return cv2.convertScaleAbs(img, alpha=gain, beta=0.5)
+        out = cv2.convertScaleAbs(img, alpha=gain, beta=0.5)
+        if st.blur_px > 0:
+            out = cv2.GaussianBlur(out, (0, 0), st.blur_px)
+        h, w = out.shape[:2]
+        dy, dx = (int(v) for v in rng.integers(0, _NOISE_PAD, 2))
+        noisy = cv2.add(out, self._noise[dy:dy + h, dx:dx + w], dtype=cv2.CV_16S)
+        return cv2.convertScaleAbs(noisy)  # saturates to 0..255
 
     def _catheter(self):
         """Static catheter layer (box, alpha, colour): a translucent tube with darker walls."""
@@ -203,10 +210,12 @@ class SyntheticCamera:
         fixed = np.clip(fixed, -(1 << 27), 1 << 27).astype(np.int32)
         if len(pts) == 1:
             cv2.circle(ss, tuple(int(v) for v in fixed[0]), int(radius[0] * _SS * (1 << _SHIFT)), 255, -1, cv2.LINE_8, _SHIFT)
-        for k in range(len(pts) - 1):
-            # cv2 draws a thickness-t line 2*(t//2)+1 px wide: pick t for a width of 2 r.
-            t = max(1, 2 * int(round((2 * radius[k] * _SS - 1) / 2)))
-            cv2.line(ss, tuple(int(v) for v in fixed[k]), tuple(int(v) for v in fixed[k + 1]), 255, t, cv2.LINE_8, _SHIFT)
+        # cv2 draws a thickness-t line 2*(t//2)+1 px wide: pick t for a width of 2 r; one polyline per run of
+        # segments with the same thickness.
+        t = np.maximum(1, 2 * np.round((2 * radius[: len(pts) - 1] * _SS - 1) / 2).astype(np.int64))
+        starts = np.flatnonzero(np.r_[True, t[1:] != t[:-1]])
+        for a, b in zip(starts, np.r_[starts[1:], len(t)]):
+            cv2.polylines(ss, [fixed[a: b + 1]], False, 255, int(t[a]), cv2.LINE_8, _SHIFT)
         small = cv2.resize(ss, (x1 - x0, y1 - y0), interpolation=cv2.INTER_AREA).astype(np.float32) * (1 / 255.0)
         if blur > 0:
             small = cv2.GaussianBlur(small, (0, 0), blur)

@@ -73,7 +73,7 @@ class RobotBackend:
                            created=time.strftime("%Y-%m-%dT%H:%M:%S"))
             self.log = RobotLogWriter(cfg.log, meta)
         self._step = 0
-        track = self.tracker.track(frame)
+        self.last_track = track = self.tracker.track(frame)
         if not track.ok:
             raise GwtoolError(f"the tracker cannot find the wire at the start position ({track.reason})")
         self._view = self._make_view(track)
@@ -141,7 +141,7 @@ class RobotBackend:
         if not status.ok:
             self._stop()
             return self._fail(ROBOT_ERROR, P.ERROR_TEXT[status.error], letter, phase)
-        track = self.tracker.track(self._frame())
+        self.last_track = track = self.tracker.track(self._frame())
         if not track.ok:
             self._stop()
             return self._fail(TRACKER_LOST, track.reason, letter, phase)
