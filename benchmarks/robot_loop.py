@@ -5,7 +5,8 @@ JPEG camera frames over TCP); each step is: command datagram -> simulated move -
 request -> render + encode -> decode -> registration warp + tip tracking -> focus window. Actions are the
 paper's proximal WRA (0.4/0.2/0.4), resets included; the registration is automatic (ORB + ECC); the rate
 limit is lifted so the loop's own latency shows. Tip error: the tracker's estimate against the simulated
-tip (phantom px, before the 1 px deadband; the reported tip, deadband included, on its own line). Side by
+tip (phantom px, before the 1 px deadband; the reported tip, deadband included, on its own line), over the
+steps whose tip is out of the catheter (a tip pulled back into it is not visible and is counted apart). Side by
 side: the simulator backend's env step on the same phantom. The paper's robot ran ~10 commands/s, so the
 loop fits its budget when loop_ms_p50 < 100.
 Last line: `tip_err_px_p50=... tip_err_px_p95=... loop_ms_p50=...`.
@@ -78,13 +79,17 @@ def main() -> None:
         env.reset(seed=args.seed)
         for v in parts.values():
             v.clear()
-        loop, raw_err, rep_err, endings = [], [], [], {}
+        loop, raw_err, rep_err, endings, in_catheter = [], [], [], {}, 0
         for a in actions:
             t = time.perf_counter()
             _, _, term, trunc, info = env.step(int(a))
             loop.append(time.perf_counter() - t)
             truth = robot.truth_tip_px()
-            if b.last_track.ok:
+            tx, ty = np.round(truth).astype(int)
+            if 0 <= ty < b.tracker.shape[0] and 0 <= tx < b.tracker.shape[1] and b.tracker.catheter_mask[ty, tx] \
+                    or tx < 0 or ty < 0:
+                in_catheter += 1  # pulled back into the catheter: not visible, reported at the ostium
+            elif b.last_track.ok:
                 raw_err.append(float(np.hypot(*(b.last_track.raw_tip_px - truth))))
                 rep_err.append(float(np.hypot(*(info["tip_px"] - truth))))
             if term or trunc:
@@ -103,7 +108,7 @@ def main() -> None:
     ms = lambda v, q: 1e3 * float(np.percentile(v, q))  # noqa: E731
     raw, rep = np.asarray(raw_err), np.asarray(rep_err)
     print(f"cpu: {cpu_model()} ({os.cpu_count()} logical cores); phantom {args.phantom}; {args.steps} steps; "
-          f"endings {endings}; lost {args.steps - len(raw)}")
+          f"endings {endings}; tip inside the catheter (not scored) {in_catheter}; lost {args.steps - in_catheter - len(raw)}")
     print(f"setup (status, reset, first frame, ORB+ECC registration): {setup_s:.2f} s; registration rms "
           f"{b.registration.rms_px:.2f} px over {b.registration.inliers} matches")
     print(f"tracker tip error (px): p50 {np.median(raw):.2f} p95 {np.percentile(raw, 95):.2f} max {raw.max():.2f}; "

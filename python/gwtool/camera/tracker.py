@@ -15,7 +15,8 @@ Per frame (paper "State": the real system drew its state from segmentation):
 5. the free end is where the geodesic distance is largest (even when the wire has folded back); the tip
    is found sub-pixel along the wire's last direction where the darkening falls to half the shaft's;
    the wire polyline is the centroid of each `step_px` of geodesic distance, ending at the tip;
-6. no wire in the lumen right after a reset (or next to the ostium) means the tip is at the ostium;
+6. no wire in the lumen right after a reset (or next to the ostium) means the tip is at the ostium (a tip
+   pulled back into the catheter cannot be seen and is reported there too);
    a tracker deadband holds the reported tip until it has moved more than `deadband_px` (issue 13 logs
    it); the tracker reports a loss when the wire disappears elsewhere or the tip jumps implausibly far.
 """
@@ -81,8 +82,8 @@ class TipTracker:
         self.catheter_px = np.asarray(phantom.catheter_path_px, np.float64).reshape(-1, 2)
         # The wire inside the catheter is not the free wire: the catheter's footprint (up to its tip at the
         # ostium, no further) is left out of the search.
-        self.region = (cv2.dilate(mask.astype(np.uint8), grow) > 0) & ~self._catheter_footprint(
-            0.5 * cfg.catheter_outer_mm / float(_mm_per_px(phantom)))
+        self.catheter_mask = self._catheter_footprint(0.5 * cfg.catheter_outer_mm / float(_mm_per_px(phantom)))
+        self.region = (cv2.dilate(mask.astype(np.uint8), grow) > 0) & ~self.catheter_mask
         # Robust statistics (medians) over every 4th lumen pixel: the same numbers at a quarter of the cost.
         self._sample = np.flatnonzero(self.region.ravel())[::4]
         self._region_u8 = self.region.astype(np.uint8) * 255
