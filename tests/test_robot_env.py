@@ -141,7 +141,7 @@ def test_silent_robot_and_robot_only_limits(phantom):
         GuidewireEnv(phantom="lad2d", backend="carla://x")
     with pytest.raises(GwtoolError, match="only to a robot backend"):
         GuidewireEnv(phantom="lad2d", camera="0")
-    with pytest.raises(GwtoolError, match="invalid robot setting safety.max_commands_per_s"):
+    with pytest.raises(GwtoolError, match="invalid robot settings: field safety.max_commands_per_s"):
         GuidewireEnv(phantom="lad2d", backend="robot://127.0.0.1:9", robot={"safety": {"max_commands_per_s": 0}})
     with VirtualRobot(phantom, seed=0) as robot:
         env = GuidewireEnv(phantom="lad2d", seed=0, backend=robot.url)

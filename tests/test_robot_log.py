@@ -70,7 +70,7 @@ def _bad(tmp_path, body: str, meta: dict | None = None):
     ("1,0,,18,64\n1,1,X,19,64\n", r"line 3: field command"),
     ("1,0,,18,64\n1,2,F,19,64\n", r"line 3: episode 1 step 2, expected step 1"),
     ("1,0,,18,64\n1,1,F,19,64\n1,1,F,20,64\n", r"line 4: .*expected step 2"),
-    ("1,0,,18,64\n1,1,F,nan,64\n", r"line 3: field row: tip_x_px must be a finite number"),
+    ("1,0,,18,64\n1,1,F,nan,64\n", r"line 3: tip_x_px must be a finite number"),
     ("1,0,,18,64\n1,1,F,,64\n", r"line 3: .*tip_x_px must be a finite"),
     ("1,0,F,18,64\n", r"line 2: .*step 0 \(the start position\) has an empty command"),
     ("2,0,,18,64\n1,0,,18,64\n", r"line 3: episode 1 after episode 2"),

@@ -11,3 +11,13 @@ class GwtoolError(Exception):
     def __init__(self, message: str, path: object | None = None) -> None:
         self.path = path
         super().__init__(f"{path}: {message}" if path is not None else message)
+
+
+def validation_message(exc) -> str:
+    """A pydantic ValidationError as one line: "field a.b: message" per error, joined by "; "."""
+    parts = []
+    for err in exc.errors():
+        loc = ".".join(str(p) for p in err["loc"])
+        msg = err["msg"].removeprefix("Value error, ")
+        parts.append(f"field {loc}: {msg}" if loc else msg)
+    return "; ".join(parts)

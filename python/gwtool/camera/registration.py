@@ -17,7 +17,7 @@ import cv2
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
 
-from gwtool.errors import GwtoolError
+from gwtool.errors import GwtoolError, validation_message
 from gwtool.fileio import atomic_write_text
 
 FORMAT = "gwtool-registration"
@@ -183,27 +183,12 @@ class Registration:
     @classmethod
     def load(cls, path: str | Path) -> "Registration":
         """Read registration.yaml; GwtoolError naming the file and the field for anything invalid."""
-        import yaml
+        from gwtool.train.config import read_yaml
 
-        path = Path(path)
         try:
-            text = path.read_text(encoding="utf-8")
-        except FileNotFoundError:
-            raise GwtoolError("registration file not found", path) from None
-        except (OSError, UnicodeDecodeError) as exc:
-            raise GwtoolError(f"unreadable registration file ({type(exc).__name__})", path) from None
-        if len(text) > 1 << 20:
-            raise GwtoolError("registration file is over 1 MiB", path)
-        try:
-            data = yaml.safe_load(text)
-        except yaml.YAMLError:
-            raise GwtoolError("malformed YAML", path) from None
-        try:
-            doc = RegistrationDoc.model_validate(data)
+            doc = RegistrationDoc.model_validate(read_yaml(path))
         except ValidationError as exc:
-            err = exc.errors()[0]
-            loc = ".".join(str(x) for x in err["loc"]) or "(top)"
-            raise GwtoolError(f"invalid field {loc}: {err['msg']}", path) from None
+            raise GwtoolError(f"invalid registration: {validation_message(exc)}", path) from None
         cam = None if doc.camera_points_px is None else np.asarray(doc.camera_points_px, float)
         ph = None if doc.phantom_points_px is None else np.asarray(doc.phantom_points_px, float)
         return cls(np.asarray(doc.homography, float), doc.camera_size_px, doc.phantom_size_px, doc.method, doc.rms_px,

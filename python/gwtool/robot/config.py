@@ -8,7 +8,7 @@ from typing import Any
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from gwtool.camera.tracker import TrackerConfig
-from gwtool.errors import GwtoolError
+from gwtool.errors import GwtoolError, validation_message
 from gwtool.robot.safety import SafetyConfig
 
 
@@ -44,6 +44,4 @@ class RobotConfig(BaseModel):
         try:
             return cls.model_validate(value)
         except ValidationError as exc:
-            err = exc.errors()[0]
-            loc = ".".join(str(x) for x in err["loc"]) or "(top)"
-            raise GwtoolError(f"invalid robot setting {loc}: {err['msg'].removeprefix('Value error, ')}", source) from None
+            raise GwtoolError(f"invalid robot settings: {validation_message(exc)}", source) from None

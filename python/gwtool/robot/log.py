@@ -38,7 +38,7 @@ from typing import Literal
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
-from gwtool.errors import GwtoolError
+from gwtool.errors import GwtoolError, validation_message
 from gwtool.fileio import atomic_write_text
 
 FORMAT = "gwtool-robot-log"
@@ -242,9 +242,7 @@ def read_log(path: str | Path) -> RobotLog:
         try:
             row = LogRow.model_validate(data)
         except ValidationError as exc:
-            err = exc.errors()[0]
-            loc = ".".join(str(x) for x in err["loc"]) or "row"
-            raise GwtoolError(f"line {line}: field {loc}: {err['msg'].removeprefix('Value error, ')}", path) from None
+            raise GwtoolError(f"line {line}: {validation_message(exc)}", path) from None
         if row.episode < prev_episode:
             raise GwtoolError(f"line {line}: episode {row.episode} after episode {prev_episode} (episodes must not decrease)", path)
         expected = last.get(row.episode, -1) + 1
@@ -273,6 +271,4 @@ def _read_meta(path: Path) -> LogMeta:
     try:
         return LogMeta.model_validate(data)
     except ValidationError as exc:
-        err = exc.errors()[0]
-        loc = ".".join(str(x) for x in err["loc"]) or "(top)"
-        raise GwtoolError(f"field {loc}: {err['msg']}", path) from None
+        raise GwtoolError(validation_message(exc), path) from None
