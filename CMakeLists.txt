@@ -25,7 +25,7 @@ if(NOT pybind11_DIR)
 endif()
 find_package(pybind11 CONFIG REQUIRED)
 
-file(GLOB RODSIM_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cpp/rodsim/*.cpp)
+file(GLOB_RECURSE RODSIM_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cpp/rodsim/*.cpp)
 pybind11_add_module(_rodsim ${RODSIM_SOURCES})
 target_include_directories(_rodsim PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/cpp)
 target_link_libraries(_rodsim PRIVATE Eigen3::Eigen)

@@ -20,12 +20,4 @@ inline BarrierValue ipc_barrier(double d, double dh) {
   return {-r * r * l, -2.0 * r * l - r * r / d, -2.0 * l - 4.0 * r / d + r * r / (d * d)};
 }
 
-// Quadratic penalty k/2 (dh - d)^2 for d < dh (scaled by 1/kappa so that kappa * value = energy):
-// linear force, so Newton is exact within a contact set; penetration needs a force above k dh.
-inline BarrierValue quadratic_penalty(double d, double dh, double k_over_kappa) {
-  if (d >= dh) return {0.0, 0.0, 0.0};
-  const double g = dh - d;
-  return {0.5 * k_over_kappa * g * g, -k_over_kappa * g, k_over_kappa};
-}
-
 }  // namespace rodsim

@@ -3,9 +3,10 @@
 // curvatures and twists measured in a space-parallel reference frame of the rest shape.
 #pragma once
 #include <array>
-#include <stdexcept>
 #include <string>
 #include <vector>
+#include "check.hpp"
+#include "elastic.hpp"
 #include "frames.hpp"
 
 namespace rodsim {
@@ -13,7 +14,8 @@ namespace rodsim {
 struct RodSpec {
   std::vector<Vec3> rest_positions;  // n nodes [m]
   std::vector<Vec3> positions;       // initial positions (empty: rest) [m]
-  std::vector<double> radius, EI, GJ, EA, density, mu_s, mu_k;  // per edge, SI
+  // Per edge: radius [m], EI and GJ [N m^2], EA [N], density [kg/m^3], friction coefficients mu_s >= mu_k.
+  std::vector<double> radius, EI, GJ, EA, density, mu_s, mu_k;
   bool closed = false;
   double total_twist = 0.0;  // closed rods: twist added at the closing vertex [rad]
   bool straight_rest = false;  // rest curvature zero (naturally straight) whatever the rest shape
@@ -35,16 +37,12 @@ struct RodModel {
   VecX mass;                                                    // diagonal mass per dof
   std::vector<Vec3> rest_a1;                                    // rest reference frames
 
-  int xdof(int node) const { return 4 * node; }
-  int tdof(int edge) const { return 4 * edge + 3; }
+  int xdof(int node) const { return 4 * node; }  // first of the node's three position dofs [m]
+  int tdof(int edge) const { return 4 * edge + 3; }  // the edge's material angle [rad]
   int node_a(int edge) const { return edge; }
   int node_b(int edge) const { return (edge + 1) % n; }
   bool banded() const { return !closed; }
 };
-
-inline void check_field(bool ok, const std::string& msg) {
-  if (!ok) throw std::invalid_argument(msg);
-}
 
 inline RodModel build_model(const RodSpec& spec) {
   RodModel m;
@@ -77,6 +75,11 @@ inline RodModel build_model(const RodSpec& spec) {
 
   const auto& X = spec.rest_positions;
   for (const Vec3& x : X) check_field(x.allFinite(), "rest_positions_mm: must be finite");
+  if (!spec.positions.empty()) {
+    check_field(spec.positions.size() == X.size(), "positions_mm: expected " + std::to_string(m.n) + " nodes, got " +
+                                                       std::to_string(spec.positions.size()));
+    for (const Vec3& x : spec.positions) check_field(x.allFinite(), "positions_mm: must be finite");
+  }
   m.rest_len.resize(m.ne);
   std::vector<Vec3> t(m.ne);
   for (int j = 0; j < m.ne; ++j) {

@@ -1,7 +1,9 @@
-"""General rod simulator: a thin typed wrapper over the C++ core `gwtool._rodsim`.
+"""General rod simulator: the thin unit-converting layer over the C++ core `gwtool._rodsim`.
 
-The Python side speaks millimetres for lengths and positions (SI for everything else: N, N m,
-N m^2, kg/m^3, s, rad); the core is SI inside. No Python loop runs over nodes or time steps.
+The core is SI inside and declares every setting, default and check once (cpp/rodsim/params.hpp,
+rod.hpp); this layer speaks millimetres for lengths and positions (and degrees for the drive's
+rotations), SI for everything else (N, N m, N m^2, kg/m^3, s, rad), and converts. Bad values
+raise the core's ValueError naming the field. No Python loop runs over nodes or time steps.
 """
 
 from __future__ import annotations
@@ -14,31 +16,37 @@ import numpy as np
 from gwtool import _rodsim
 
 MM = 1e-3  # metres per millimetre
+PER_MM = 1e3  # millimetres per metre (outputs: x * PER_MM, as exact as the inputs' x * MM)
+
+StepResult = _rodsim.StepResult  # ok, iterations, halvings, max_wall_force [N] (cpp/rodsim/params.hpp)
 
 
-def _per_edge(name: str, value: Any, n_edges: int, positive: bool) -> np.ndarray:
+def _points(name: str, value: Any) -> np.ndarray:
+    """(k, 3) float array of points, or ValueError naming the field."""
+    arr = np.asarray(value, dtype=np.float64)
+    if arr.ndim != 2 or arr.shape[1] != 3:
+        raise ValueError(f"{name}: expected a (k, 3) array, got shape {arr.shape}")
+    return arr
+
+
+def _per_edge(name: str, value: Any, n_edges: int) -> np.ndarray:
+    """One value per edge: a scalar is broadcast; the core checks the count and the values."""
     arr = np.asarray(value, dtype=np.float64)
     if arr.ndim == 0:
-        arr = np.full(n_edges, float(arr))
-    if arr.shape != (n_edges,):
-        raise ValueError(f"{name}: expected shape ({n_edges},) (one value per edge), got {arr.shape}")
-    if not np.all(np.isfinite(arr)):
-        raise ValueError(f"{name}: must be finite")
-    if positive and np.any(arr <= 0):
-        raise ValueError(f"{name}: must be positive (got min {arr.min():g})")
-    if not positive and np.any(arr < 0):
-        raise ValueError(f"{name}: must be non-negative (got min {arr.min():g})")
+        return np.full(n_edges, float(arr))
+    if arr.ndim != 1:
+        raise ValueError(f"{name}: expected one value per edge ({n_edges}), got shape {arr.shape}")
     return arr
 
 
 @dataclass
 class RodDescription:
-    """Discretised rod: rest shape (node 0 proximal) and per-edge materials.
+    """Discretised rod: rest shape (node 0 proximal) and per-edge materials (checked by the core).
 
-    EI, GJ [N m^2], EA [N], density [kg/m^3]; mu_s >= mu_k friction coefficients per edge.
-    `closed` joins the last node to the first; `total_twist` [rad] is then added at the closing
-    vertex (Michell's ring); `straight_rest` makes the rest curvature zero (naturally straight)
-    whatever shape the rest positions trace.
+    EI, GJ [N m^2], EA [N], density [kg/m^3]; mu_s >= mu_k friction coefficients per edge; scalars
+    broadcast over the edges. `closed` joins the last node to the first; `total_twist` [rad] is
+    then added at the closing vertex (Michell's ring); `straight_rest` makes the rest curvature
+    zero (naturally straight) whatever shape the rest positions trace.
     """
 
     rest_positions_mm: np.ndarray
@@ -55,32 +63,13 @@ class RodDescription:
     straight_rest: bool = False
 
     def __post_init__(self) -> None:
-        rest = np.asarray(self.rest_positions_mm, dtype=np.float64)
-        if rest.ndim != 2 or rest.shape[1] != 3:
-            raise ValueError(f"rest_positions_mm: expected an (n, 3) array, got shape {rest.shape}")
-        n = rest.shape[0]
-        if n < (3 if self.closed else 2):
-            raise ValueError(f"rest_positions_mm: need at least {3 if self.closed else 2} nodes, got {n}")
-        if not np.all(np.isfinite(rest)):
-            raise ValueError("rest_positions_mm: must be finite")
-        self.rest_positions_mm = rest
+        self.rest_positions_mm = _points("rest_positions_mm", self.rest_positions_mm)
         ne = self.n_edges
-        self.radius_mm = _per_edge("radius_mm", self.radius_mm, ne, True)
-        self.EI = _per_edge("EI", self.EI, ne, True)
-        self.GJ = _per_edge("GJ", self.GJ, ne, True)
-        self.EA = _per_edge("EA", self.EA, ne, True)
-        self.density = _per_edge("density", self.density, ne, True)
-        self.mu_s = _per_edge("mu_s", self.mu_s, ne, False)
-        self.mu_k = _per_edge("mu_k", self.mu_k, ne, False)
-        if np.any(self.mu_k > self.mu_s):
-            raise ValueError("mu_k: kinetic friction must not exceed static friction mu_s")
+        for name in ("radius_mm", "EI", "GJ", "EA", "density", "mu_s", "mu_k"):
+            setattr(self, name, _per_edge(name, getattr(self, name), ne))
         if self.positions_mm is not None:
-            pos = np.asarray(self.positions_mm, dtype=np.float64)
-            if pos.shape != rest.shape:
-                raise ValueError(f"positions_mm: expected shape {rest.shape}, got {pos.shape}")
-            if not np.all(np.isfinite(pos)):
-                raise ValueError("positions_mm: must be finite")
-            self.positions_mm = pos
+            self.positions_mm = _points("positions_mm", self.positions_mm)
+        self.to_core().validate()
 
     @property
     def n_nodes(self) -> int:
@@ -88,7 +77,21 @@ class RodDescription:
 
     @property
     def n_edges(self) -> int:
-        return self.n_nodes if self.closed else self.n_nodes - 1
+        return self.n_nodes if self.closed else max(self.n_nodes - 1, 0)
+
+    def to_core(self) -> Any:
+        """The core's RodSpec (SI)."""
+        spec = _rodsim.RodSpec()
+        spec.rest_positions = self.rest_positions_mm * MM
+        if self.positions_mm is not None:
+            spec.positions = self.positions_mm * MM
+        spec.radius = self.radius_mm * MM
+        spec.EI, spec.GJ, spec.EA, spec.density = self.EI, self.GJ, self.EA, self.density
+        spec.mu_s, spec.mu_k = self.mu_s, self.mu_k
+        spec.closed = bool(self.closed)
+        spec.total_twist = float(self.total_twist)
+        spec.straight_rest = bool(self.straight_rest)
+        return spec
 
     @classmethod
     def from_material(
@@ -119,73 +122,78 @@ class RodDescription:
         )
 
 
-@dataclass
 class SimParams:
-    """Integrator, contact and friction settings (defaults tuned for the guidewire)."""
+    """Integrator, contact, friction and drive settings: the core's SimParams, whose fields,
+    defaults, units and checks are declared once in cpp/rodsim/params.hpp. Here lengths carry
+    `_mm` (tol_x_mm, max_step_mm, dhat_mm, friction_eps_mm, friction_ys_mm, sample_spacing_mm);
+    every other field has the core's name and unit. SimParams(tol_x_mm=1e-4, max_newton=40)."""
 
-    dt: float = 1e-3  # time step of Simulator.step [s]
-    gravity: Sequence[float] = (0.0, 0.0, 0.0)  # [m/s^2]
-    tol_x_mm: float = 1e-5  # Newton stops when every position update is below this
-    tol_theta: float = 1e-6  # ... and every twist update below this [rad]
-    max_newton: int = 100  # a slow but steady solve (a snap-through, a tip rolling along a wall) needs up to ~60
-    max_halvings: int = 4  # a failed solve is retried with the step halved, up to this often
-    max_step_mm: float = 1.0  # cap on any node's position update per Newton iteration
-    expand_steps: int = 4  # a full Newton step along which the energy still falls steeply is doubled up to this often (0: never)
-    predictor: bool = False  # start drive commands from the wire slid along itself (measured slower)
-    spin_predictor: bool = True  # start rotation commands from the wire spun rigidly about itself (free tip: 16 -> 2 iterations)
-    dhat_mm: float = 0.1  # contact barrier acts within this gap
-    kappa: float = 100.0  # barrier stiffness [N/m]
-    penalty: float = 0.0  # > 0: quadratic penalty [N/m] instead of the barrier
-    max_penetration_mm: float = 0.2  # penalty only: deeper states are rejected by the line search
-    friction: bool = True
-    friction_eps_mm: float = 1e-3  # slip below which friction sticks (per step)
-    friction_ys_mm: float = 1e-2  # slip over which mu falls from mu_s to mu_k
-    sample_spacing_mm: float = 0.6  # contact samples along each edge at most this far apart
-    min_samples: int = 2  # contact samples per edge at least
+    FIELDS: tuple[str, ...] = ()  # names here, in the core's order (set below)
+    _TO_CORE: dict[str, tuple[str, float]] = {}  # name here -> (core field, core units per unit here)
 
-    def to_core(self) -> Any:
-        p = _rodsim.SimParams()
-        g = np.asarray(self.gravity, dtype=np.float64)
-        if g.shape != (3,) or not np.all(np.isfinite(g)):
-            raise ValueError("gravity: expected three finite components [m/s^2]")
-        for name in ("dt", "max_step_mm", "tol_x_mm", "tol_theta", "dhat_mm", "kappa", "friction_eps_mm", "friction_ys_mm", "sample_spacing_mm"):
-            v = getattr(self, name)
-            if not (np.isfinite(v) and v > 0):
-                raise ValueError(f"{name}: must be positive, got {v}")
-        p.dt = float(self.dt)
-        p.gravity = g
-        p.tol_x = self.tol_x_mm * MM
-        p.tol_theta = float(self.tol_theta)
-        p.max_newton = int(self.max_newton)
-        p.max_halvings = int(self.max_halvings)
-        p.expand_steps = int(self.expand_steps)
-        p.max_step = self.max_step_mm * MM
-        p.predictor = bool(self.predictor)
-        p.spin_predictor = bool(self.spin_predictor)
-        p.dhat = self.dhat_mm * MM
-        p.kappa = float(self.kappa)
-        p.penalty = float(self.penalty)
-        p.max_penetration = self.max_penetration_mm * MM
-        p.friction = bool(self.friction)
-        p.friction_eps = self.friction_eps_mm * MM
-        p.friction_ys = self.friction_ys_mm * MM
-        p.sample_spacing = self.sample_spacing_mm * MM
-        p.min_samples = int(self.min_samples)
-        return p
+    def __init__(self, **values: Any) -> None:
+        object.__setattr__(self, "core", _rodsim.SimParams())
+        for name, value in values.items():
+            setattr(self, name, value)
+
+    def __getattr__(self, name: str) -> Any:
+        if name not in SimParams._TO_CORE:
+            raise AttributeError(f"SimParams has no field {name!r}")
+        key, scale = SimParams._TO_CORE[name]
+        value = getattr(self.core, key)
+        if key == "gravity":
+            return tuple(float(g) for g in value)
+        return value / scale if scale != 1.0 else value
+
+    def __setattr__(self, name: str, value: Any) -> None:
+        if name not in SimParams._TO_CORE:
+            raise TypeError(f"SimParams: unknown field {name!r} (fields: {', '.join(SimParams.FIELDS)})")
+        key, scale = SimParams._TO_CORE[name]
+        if key == "gravity":
+            g = np.asarray(value, dtype=np.float64)
+            if g.shape != (3,):
+                raise ValueError(f"gravity: expected three components [m/s^2], got shape {g.shape}")
+            value = g
+        elif scale != 1.0:
+            value = float(value) * scale
+        setattr(self.core, key, value)
+
+    def as_dict(self) -> dict[str, Any]:
+        return {name: getattr(self, name) for name in SimParams.FIELDS}
+
+    def replace(self, **values: Any) -> "SimParams":
+        """A copy with some fields changed."""
+        return SimParams(**(self.as_dict() | values))
+
+    def __eq__(self, other: object) -> bool:
+        return isinstance(other, SimParams) and self.as_dict() == other.as_dict()
+
+    def __repr__(self) -> str:
+        return "SimParams(" + ", ".join(f"{k}={v!r}" for k, v in self.as_dict().items()) + ")"
+
+    def __reduce__(self) -> tuple:
+        return (_params_from_dict, (self.as_dict(),))
 
 
-@dataclass
-class StepResult:
-    """Outcome of a step, a static solve or a robot command."""
+def _field_table() -> dict[str, tuple[str, float]]:
+    converted = {  # core field -> (name here, core units per unit here)
+        "tol_x": ("tol_x_mm", MM),
+        "max_step": ("max_step_mm", MM),
+        "dhat": ("dhat_mm", MM),
+        "sample_spacing": ("sample_spacing_mm", MM),
+        "friction_eps": ("friction_eps_mm", MM),
+        "friction_ys": ("friction_ys_mm", MM),
+    }
+    core_fields = [k for k, v in vars(_rodsim.SimParams).items() if isinstance(v, property)]
+    return {converted.get(k, (k, 1.0))[0]: (k, converted.get(k, (k, 1.0))[1]) for k in core_fields}
 
-    ok: bool  # False: the solve failed at the smallest step and the state was rolled back
-    iterations: int  # Newton iterations, all sub-steps together
-    halvings: int  # how often a step was halved
-    max_wall_force: float  # N, largest per-node contact + friction force seen
 
-    @classmethod
-    def from_core(cls, r: Any) -> "StepResult":
-        return cls(bool(r.ok), int(r.iterations), int(r.halvings), float(r.max_wall_force))
+SimParams._TO_CORE = _field_table()
+SimParams.FIELDS = tuple(SimParams._TO_CORE)
+
+
+def _params_from_dict(values: dict[str, Any]) -> SimParams:
+    return SimParams(**values)
 
 
 @dataclass
@@ -197,27 +205,12 @@ class Snapshot:
 
 
 class Simulator:
-    """Implicit (backward Euler) discrete elastic rod with contact and friction."""
+    """Implicit (backward Euler) discrete elastic rod with contact and friction (cpp/rodsim/simulator.hpp)."""
 
     def __init__(self, desc: RodDescription, params: SimParams | None = None) -> None:
         self.description = desc
         self.params = params or SimParams()
-        pos = desc.positions_mm if desc.positions_mm is not None else desc.rest_positions_mm
-        self._core = _rodsim.Simulator(
-            desc.rest_positions_mm * MM,
-            pos * MM,
-            desc.radius_mm * MM,
-            desc.EI,
-            desc.GJ,
-            desc.EA,
-            desc.density,
-            desc.mu_s,
-            desc.mu_k,
-            bool(desc.closed),
-            float(desc.total_twist),
-            bool(desc.straight_rest),
-            self.params.to_core(),
-        )
+        self._core = _rodsim.Simulator(desc.to_core(), self.params.core)
         self.sim_error = False
         self.last_result: StepResult | None = None
 
@@ -240,9 +233,9 @@ class Simulator:
         return int(self._core.ndof)
 
     def update_params(self, params: SimParams) -> None:
-        """Change integrator/contact settings (contact sampling stays as built)."""
+        """Change the settings (contact sampling stays as constructed)."""
+        self._core.params = params.core
         self.params = params
-        self._core.params = params.to_core()
 
     def clamp(self, nodes: Sequence[int], twist_edges: Sequence[int] = ()) -> None:
         """Prescribe node positions and edge twists at their current values (move them with set_prescribed_*)."""
@@ -251,17 +244,18 @@ class Simulator:
     def constrain_to_plane(self, axis: int = 2) -> None:
         """Hold coordinate `axis` of every node at its current value (a planar problem: a dead end
         moment on a free 3D rod buckles out of plane once the tip turns past ~130 degrees)."""
-        self._core.fix_coordinate(int(axis))
+        self._core.constrain_to_plane(int(axis))
 
     def release(self) -> None:
-        self._core.release_all()
+        """Drop every constraint, the drive's included."""
+        self._core.release()
 
     def set_prescribed_positions(self, nodes: Sequence[int], positions_mm: np.ndarray) -> None:
         """Targets reached at the end of the next step (linear ramp over that step)."""
-        self._core.set_prescribed_positions([int(i) for i in nodes], np.asarray(positions_mm, float).reshape(-1, 3) * MM)
+        self._core.set_prescribed_positions([int(i) for i in nodes], _points("positions_mm", positions_mm) * MM)
 
     def set_prescribed_velocity(self, nodes: Sequence[int], velocities_mm_s: np.ndarray) -> None:
-        self._core.set_prescribed_velocity([int(i) for i in nodes], np.asarray(velocities_mm_s, float).reshape(-1, 3) * MM)
+        self._core.set_prescribed_velocity([int(i) for i in nodes], _points("velocities_mm_s", velocities_mm_s) * MM)
 
     def set_prescribed_twist(self, edges: Sequence[int], theta: Sequence[float]) -> None:
         self._core.set_prescribed_twist([int(j) for j in edges], [float(t) for t in theta])
@@ -271,10 +265,7 @@ class Simulator:
 
     def set_node_forces(self, forces_n: np.ndarray) -> None:
         """Dead loads [N] per node, shape (n, 3)."""
-        f = np.asarray(forces_n, dtype=np.float64)
-        if f.shape != (self.n_nodes, 3):
-            raise ValueError(f"forces: expected shape ({self.n_nodes}, 3), got {f.shape}")
-        self._core.set_node_forces(f)
+        self._core.set_node_forces(_points("forces", forces_n))
 
     def set_end_moment(self, moment_nm: float, axis: Sequence[float] = (0.0, 0.0, 1.0)) -> None:
         """Dead moment [N m] about `axis` on the last edge (planar: U = -M phi, phi the edge's angle about axis)."""
@@ -305,9 +296,12 @@ class Simulator:
         if catheter is not None:
             self._core.set_catheter(catheter.segments_si())
 
+    def set_drive(self, path_mm: np.ndarray, s_base_mm: float, base_nodes: int) -> None:
+        """Robot drive: nodes 0..base_nodes-1 and edge 0's twist follow the path, node 0 at arc length s_base_mm."""
+        self._core.set_drive(_points("catheter path", path_mm) * MM, float(s_base_mm) * MM, int(base_nodes))
+
     # ----- stepping -----------------------------------------------------------
-    def _done(self, r: Any) -> StepResult:
-        res = StepResult.from_core(r)
+    def _done(self, res: StepResult) -> StepResult:
         self.last_result = res
         self.sim_error = not res.ok
         return res
@@ -316,10 +310,14 @@ class Simulator:
         """Advance n time steps of params.dt (stops early and rolls back on a failed step)."""
         return self._done(self._core.step(int(n)))
 
-    def static_solve(self, load_steps: int = 1, max_iterations: int = 200) -> StepResult:
+    def static_solve(self, load_steps: int = 1) -> StepResult:
         """Minimise the potential energy (no inertia) from the current state to the prescribed targets,
         ramping loads and prescribed motion over load_steps (a failed solve halves the ramp)."""
-        return self._done(self._core.static_solve(int(load_steps), int(max_iterations)))
+        return self._done(self._core.static_solve(int(load_steps)))
+
+    def command(self, advance_mm: float, rotate_deg: float, substeps: int, duration_s: float) -> StepResult:
+        """One robot command at the drive, ramped over `substeps` steps spanning duration_s (all or nothing)."""
+        return self._done(self._core.command(float(advance_mm) * MM, float(np.deg2rad(rotate_deg)), int(substeps), float(duration_s)))
 
     def relax(self, tol_mm_s: float = 1e-3, max_steps: int = 100000, chunk: int = 50) -> int:
         """Step dynamically until every node is slower than tol_mm_s; returns the steps taken."""
@@ -338,7 +336,7 @@ class Simulator:
     @property
     def positions(self) -> np.ndarray:
         """(n, 3) node positions [mm], node 0 proximal."""
-        return self._core.positions() * 1e3
+        return self._core.positions() * PER_MM
 
     @property
     def twist(self) -> np.ndarray:
@@ -348,7 +346,7 @@ class Simulator:
     @property
     def velocities_mm_s(self) -> np.ndarray:
         """(n, 3) node velocities [mm/s] over the last step."""
-        return _node_part(self._core.v(), self.n_nodes) * 1e3
+        return _node_part(self._core.v(), self.n_nodes) * PER_MM
 
     @property
     def time(self) -> float:
@@ -363,6 +361,16 @@ class Simulator:
     def mass(self) -> np.ndarray:
         return self._core.mass
 
+    @property
+    def inserted_mm(self) -> float:
+        """Total advance the drive applied [mm]."""
+        return float(self._core.drive.inserted) * PER_MM
+
+    @property
+    def roller_deg(self) -> float:
+        """Total rotation the drive applied [deg]."""
+        return float(np.rad2deg(self._core.drive.roller_angle))
+
     def elastic_energy(self, q: np.ndarray | None = None) -> float:
         return float(self._core.elastic_energy(self.q if q is None else np.asarray(q, float)))
 
@@ -373,24 +381,18 @@ class Simulator:
     def elastic_hessian(self, q: np.ndarray | None = None) -> np.ndarray:
         return self._core.elastic_hessian(self.q if q is None else np.asarray(q, float))
 
-    def _dof_gradient(self) -> np.ndarray:
-        g = self._core.last_gradient()
-        mask = np.asarray(self._core.prescribed_mask())
-        return np.where(mask, g, 0.0)
-
     def reaction_forces(self) -> np.ndarray:
         """(n, 3) force [N] the prescribed constraints exert on the rod after the last step (0 elsewhere)."""
-        g = self._dof_gradient()
-        return _node_part(g, self.n_nodes)
+        return _node_part(self._core.reactions(), self.n_nodes)
 
     def reaction_torques(self) -> np.ndarray:
         """(n_edges,) torque [N m] about the tangent the prescribed twists exert (0 elsewhere)."""
-        return self._dof_gradient()[3::4][: self.n_edges].copy()
+        return self._core.reactions()[3::4][: self.n_edges].copy()
 
     @property
     def contact_normal_forces(self) -> np.ndarray:
         """(n, 3) wall normal force [N] on each node after the last step."""
-        return self._core.contact_forces()
+        return self._core.contact_normal_forces()
 
     @property
     def friction_forces(self) -> np.ndarray:
@@ -400,7 +402,7 @@ class Simulator:
     @property
     def clearance_mm(self) -> float:
         """Smallest gap between the wire surface and any wall over all contact samples [mm] (< 0: outside)."""
-        return float(self._core.clearance()) * 1e3
+        return float(self._core.clearance()) * PER_MM
 
     def snapshot(self) -> Snapshot:
         return Snapshot(self._core.snapshot(), {"sim_error": self.sim_error})
@@ -411,6 +413,7 @@ class Simulator:
 
 
 def _mu(v: float | None) -> float:
+    """A surface's friction coefficient; None (the core's -1): the rod's own."""
     if v is None:
         return -1.0
     if not (np.isfinite(v) and v >= 0):

@@ -19,8 +19,6 @@ import numpy as np
 from .lumen import Catheter, Lumen2D, TubeTree
 from .simulator import RodDescription, SimParams, Simulator, StepResult
 
-MM = 1e-3
-
 
 @dataclass(frozen=True)
 class Command:
@@ -121,7 +119,7 @@ class Wire:
                 f"tip_offset_mm: the wire starts outside the lumen (gap {self.sim.clearance_mm:.3g} mm); "
                 "the catheter tip must lie inside the lumen"
             )
-        self.sim.core.set_drive(cath.path_mm * MM, (s_tip - L) * MM, int(cfg.base_nodes))
+        self.sim.set_drive(cath.path_mm, s_tip - L, int(cfg.base_nodes))
         self.lumen = lumen
         self._hist = _History()
         self.flags = Flags()
@@ -135,13 +133,8 @@ class Wire:
 
     @staticmethod
     def default_params() -> SimParams:
-        """Simulator settings for robot commands: Newton stops at 0.1 um / 1e-5 rad updates
-        (a tenth of the friction slip tolerance), which measured ~30 % fewer iterations than 0.01 um.
-        max_newton stays at its default of 100: a rotation that makes the tip roll or snap along the
-        wall converges slowly but steadily (up to ~60 iterations), and a halved command restarts
-        from scratch and is no easier; with a limit of 40, 0.4-16 % of the commands of
-        benchmarks/rodsim_speed.py were halved into failure and rolled back, at 100 none of 4,500
-        (seeds 0-2), and the commands took 25-75 % fewer iterations."""
+        """Simulator settings for robot commands: Newton stops at 0.1 um / 1e-5 rad updates, a tenth
+        of the friction slip tolerance (tighter costs iterations and changes nothing visible)."""
         return SimParams(tol_x_mm=1e-4, tol_theta=1e-5)
 
     @staticmethod
@@ -155,10 +148,8 @@ class Wire:
     # ----- commands ------------------------------------------------------------
     def _run(self, advance_mm: float, rotate_deg: float) -> StepResult:
         cfg = self.config
-        r = self.sim.core.command(advance_mm * MM, np.deg2rad(rotate_deg), int(cfg.substeps), float(cfg.command_duration_s))
-        res = StepResult.from_core(r)
+        res = self.sim.command(advance_mm, rotate_deg, int(cfg.substeps), float(cfg.command_duration_s))
         self.last_result = res
-        self.sim.sim_error = not res.ok
         self.max_wall_force = res.max_wall_force
         self.newton_iterations = res.iterations
         self.flags.sim_error = not res.ok
@@ -167,8 +158,6 @@ class Wire:
     def step(self, command: Command) -> StepResult:
         """Apply one robot command (ramped over the substeps) and update the flags."""
         adv, rot = float(command.advance_mm), float(command.rotate_deg)
-        if not (np.isfinite(adv) and np.isfinite(rot)):
-            raise ValueError("command: advance_mm and rotate_deg must be finite")
         tip_before = self.tip_position
         res = self._run(adv, rot)
         self._update_flags(adv, tip_before)
@@ -237,11 +226,11 @@ class Wire:
 
     @property
     def inserted_mm(self) -> float:
-        return float(self.sim.core.drive_state()[2]) * 1e3
+        return self.sim.inserted_mm
 
     @property
     def roller_deg(self) -> float:
-        return float(np.rad2deg(self.sim.core.drive_state()[3]))
+        return self.sim.roller_deg
 
     @property
     def sim_time_s(self) -> float:

@@ -1,0 +1,96 @@
+// See drive.hpp.
+#include "drive.hpp"
+
+#include <cstdio>
+#include <string>
+
+namespace rodsim {
+
+Drive::Drive(const RodModel& m, const SimParams& p, Constraints& constraints, Stepper& stepper, SimState& state)
+    : m_(m), p_(p), cons_(constraints), stepper_(stepper), s_(state), guess_(VecX::Zero(m.ndof)) {
+  for (int v = 0; v < m_.nv && bend_vertex_ < 0; ++v)
+    if (std::hypot(m_.k1r[v], m_.k2r[v]) > 1e-3) bend_vertex_ = v;
+}
+
+void Drive::attach(const std::vector<Vec3>& path, double s_base, int base_nodes) {
+  check_field(path.size() >= 2, "catheter path: needs at least 2 points");
+  for (const Vec3& x : path) check_field(x.allFinite(), "catheter path: must be finite");
+  check_field(std::isfinite(s_base), "s_base: must be finite");
+  check_field(base_nodes >= 1 && base_nodes < m_.n, "base_nodes: out of range");
+  path_ = Path(path);
+  base_nodes_ = base_nodes;
+  std::vector<int> nodes;
+  for (int i = 0; i < base_nodes; ++i) nodes.push_back(i);
+  cons_.clamp(nodes, {0}, s_);
+  s_.drive = DriveState();
+  s_.drive.s_base = s_base;
+  s_.drive.theta_base = s_.q[m_.tdof(0)];
+}
+
+void Drive::set_targets(double s_base, double theta_base) {
+  double S = 0.0;
+  for (int i = 0; i < base_nodes_; ++i) {
+    s_.target.segment<3>(m_.xdof(i)) = path_.point(s_base + S);
+    if (i < m_.ne) S += m_.rest_len[i];
+  }
+  s_.target[m_.tdof(0)] = theta_base;
+}
+
+StepResult Drive::command(double advance, double rotate, int substeps, double duration) {
+  check_field(base_nodes_ > 0, "drive: no drive attached (set_drive first)");
+  check_field(substeps >= 1 && substeps <= 10000, "substeps: must lie in [1, 10000]");
+  check_field(std::isfinite(duration) && duration > 0, "command_duration_s: must be positive");
+  check_field(std::isfinite(advance), "advance_mm: must be finite");
+  check_field(std::isfinite(rotate), "rotate_deg: must be finite");
+  StepResult res;
+  stepper_.save();
+  const double h = duration / substeps;
+  const DriveState d0 = s_.drive;
+  for (int k = 1; k <= substeps; ++k) {
+    const double frac = static_cast<double>(k) / substeps;
+    set_targets(d0.s_base + advance * frac, d0.theta_base + rotate * frac);
+    const double spin = advance == 0.0 ? rotate / substeps : 0.0;
+    const bool guess = spin != 0.0 && p_.spin_predictor && predict_spin(spin);
+    if (!stepper_.substep(h, guess ? &guess_ : nullptr, res)) {
+      stepper_.rollback();
+      res.ok = false;
+      return res;
+    }
+  }
+  s_.drive.s_base = d0.s_base + advance;
+  s_.drive.theta_base = d0.theta_base + rotate;
+  s_.drive.inserted = d0.inserted + advance;
+  s_.drive.roller_angle = d0.roller_angle + rotate;
+  return res;
+}
+
+bool Drive::predict_spin(double dphi) {
+  // The wire spun rigidly about itself by dphi: every material frame turns by dphi about its
+  // edge, and the pre-curved distal part (from the first vertex with a rest curvature) turns
+  // rigidly about the tangent there. What a free tip does; Newton corrects for the walls.
+  // (Pushing turned nodes out of the walls sent Newton to other equilibria; an infeasible guess
+  // is dropped instead and Newton starts from the unturned wire.)
+  if (m_.closed) return false;
+  guess_ = s_.q;
+  const int c = bend_vertex_ >= 0 ? m_.vn[bend_vertex_] : m_.n;
+  const Vec3 o = s_.q.segment<3>(m_.xdof(std::min(c, m_.n - 1)));
+  const Vec3 axis = bend_vertex_ >= 0 ? s_.tang[m_.ve[bend_vertex_]] : Vec3::UnitX();
+  for (int i = c + 1; i < m_.n; ++i)
+    guess_.segment<3>(m_.xdof(i)) = o + rotate_about(s_.q.segment<3>(m_.xdof(i)) - o, axis, dphi);
+  for (int j = 0; j < m_.ne; ++j) {
+    if (m_.node_a(j) < c) {
+      guess_[m_.tdof(j)] += dphi;
+      continue;
+    }
+    // A turned edge: the twist that makes its material frame the turned one, measured from the
+    // reference frame that the frames will transport onto the new tangent.
+    const Vec3 tn = (guess_.segment<3>(m_.xdof(m_.node_b(j))) - guess_.segment<3>(m_.xdof(m_.node_a(j)))).normalized();
+    Vec3 a = parallel_transport(s_.a1[j], s_.tang[j], tn);
+    a = (a - a.dot(tn) * tn).normalized();
+    const Vec3 want = rotate_about(s_.a1[j], axis, dphi);
+    guess_[m_.tdof(j)] += signed_angle(a, want, tn);
+  }
+  return guess_.allFinite();
+}
+
+}  // namespace rodsim

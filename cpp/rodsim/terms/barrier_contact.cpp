@@ -1,0 +1,77 @@
+// See barrier_contact.hpp.
+#include "barrier_contact.hpp"
+
+#include <limits>
+
+#include "../barrier.hpp"
+
+namespace rodsim {
+
+bool BarrierContact::add(const VecX& q, Assembly& a, Record* rec) {
+  const Environment& env = ctx_.env;
+  const int ns = env.count();
+  if (ns == 0) return true;
+  const RodModel& m = ctx_.model;
+  const double dhat = ctx_.params.dhat, kappa = ctx_.params.kappa;
+  const bool grad = a.wants_gradient(), hess = a.wants_hessian();
+  const bool need_derivs = grad || hess || rec;
+  VecX& g = a.gradient();
+  SurfacePoint sp[Environment::kMaxSurfaces];
+  Eigen::Matrix<double, 7, 7> H7;
+  const std::vector<Sample>& samples = ctx_.samples;
+  for (int k = 0; k < static_cast<int>(samples.size()); ++k) {
+    const Sample& smp = samples[k];
+    const double s = smp.s, r = m.radius[smp.edge];
+    const Vec3 p = sample_point(smp, q);
+    // One pass over the surfaces: derivatives only of those within the barrier zone (with a margin
+    // far above round-off), and no lumen evaluation for a sample well inside the catheter.
+    const double zone = r + dhat + 1e-12;
+    env.evaluate(p, need_derivs ? zone : -std::numeric_limits<double>::infinity(), sp, zone);
+    bool active = false;
+    for (int c = 0; c < ns; ++c) {
+      const double d = sp[c].d - r;
+      if (!(d > 0.0)) return false;
+      if (d < dhat) active = true;
+    }
+    if (!active) continue;
+    for (int c = 0; c < ns; ++c) {
+      const double d = sp[c].d - r;
+      if (d >= dhat) continue;
+      const BarrierValue bv = ipc_barrier(d, dhat);
+      a.add_energy(kappa * bv.b);
+      if (!need_derivs) continue;
+      const Vec3 gp = kappa * bv.db * sp[c].grad;
+      if (grad) {
+        g.segment<3>(smp.idx[0]) += (1.0 - s) * gp;
+        g.segment<3>(smp.idx[4]) += s * gp;
+      }
+      if (hess) {
+        const Mat3 Hp = kappa * (bv.ddb * sp[c].grad * sp[c].grad.transpose() + bv.db * sp[c].hess);
+        H7.setZero();
+        H7.block<3, 3>(0, 0) = (1.0 - s) * (1.0 - s) * Hp;
+        H7.block<3, 3>(0, 4) = (1.0 - s) * s * Hp;
+        H7.block<3, 3>(4, 0) = (1.0 - s) * s * Hp;
+        H7.block<3, 3>(4, 4) = s * s * Hp;
+        a.add_hessian<7>(smp.idx, H7);
+      }
+      if (rec) {
+        rec->normal_force[m.node_a(smp.edge)] -= (1.0 - s) * gp;
+        rec->normal_force[m.node_b(smp.edge)] -= s * gp;
+        const double gn = sp[c].grad.norm();
+        if (gn > 0 && !rec->contacts_full()) {
+          ContactPoint cp;
+          cp.sample = k;
+          cp.surface = c;
+          cp.lambda = std::abs(kappa * bv.db) * gn;
+          cp.normal = sp[c].grad / gn;
+          cp.p = p;
+          cp.theta = q[smp.idx[3]];
+          rec->contacts.push_back(cp);
+        }
+      }
+    }
+  }
+  return true;
+}
+
+}  // namespace rodsim
