@@ -199,10 +199,50 @@ def test_halving_recovers_a_hard_step():
 
 
 def test_advancing_more_than_an_edge_in_one_command_is_handled():
-    w = make_wire()
-    res = w.step(Command(advance_mm=4.0))  # the base edge would land on the next node
+    # One sub-command (the drive's limit raised above the command): the base edge would land on the
+    # next node within the step, so only halving gets there.
+    w = make_wire(params=Wire.default_params().replace(max_command_advance_mm=5.0))
+    res = w.step(Command(advance_mm=4.0))
     assert res.ok and res.halvings >= 1
     assert w.inserted_mm == pytest.approx(4.0) and w.clearance_mm > 0
+
+
+def test_a_command_beyond_the_drive_step_runs_as_equal_sub_commands():
+    """drive.hpp: 90 deg is 45 deg twice and 3 mm is 1.5 mm twice, bit for bit (default limits 45 deg, 2 mm)."""
+    a, b = make_wire(), make_wire()
+    a.rotate(90.0)
+    b.rotate(45.0)
+    b.rotate(45.0)
+    a.advance(3.0)
+    b.advance(1.5)
+    b.advance(1.5)
+    assert np.array_equal(a.positions, b.positions) and np.array_equal(a.twist, b.twist)
+    assert (a.sim_time_s, a.roller_deg, a.inserted_mm) == (b.sim_time_s, b.roller_deg, b.inserted_mm)
+
+
+def test_a_huge_rotation_stays_physical_and_an_unbounded_one_is_rejected():
+    """Issue 10: rotate(1e4) in one 0.1 s step 'converged' with 8.2e6 N of wall force (a node pressed
+    to ~1e-16 m from the wall, Newton's updates below tolerance). As 223 sub-commands of 44.8 deg the
+    wall force stays at the milli-newtons of ordinary commands (5.4 mN measured)."""
+    from rodsim_branching_lumen import CATHETER_INNER_DIAMETER_MM, DEPTH_MM, MM_PER_PX, branching_mask, catheter_path_mm
+
+    from gwtool.rodsim import Device
+
+    w = Wire(Device.default(), Lumen2D(branching_mask(), MM_PER_PX, DEPTH_MM),
+             Catheter(catheter_path_mm(), inner_diameter_mm=CATHETER_INNER_DIAMETER_MM))
+    for _ in range(30):
+        w.advance(0.4)
+    res = w.rotate(1e4)
+    assert res.ok and res.max_wall_force < 0.05
+    assert w.roller_deg == pytest.approx(1e4) and w.clearance_mm > 0
+    before = (w.positions, w.sim_time_s)
+    with pytest.raises(ValueError, match="rotate_deg: 1e\\+09 deg .* more than max_subcommands"):
+        w.rotate(1e9)
+    with pytest.raises(ValueError, match="advance_mm: 10000 mm"):
+        w.advance(1e4)
+    with pytest.raises(ValueError, match="advance_mm: must be finite"):
+        w.advance(float("nan"))
+    assert np.array_equal(before[0], w.positions) and before[1] == w.sim_time_s
 
 
 # ---------------------------------------------------------------- bad input

@@ -79,6 +79,9 @@ PYBIND11_MODULE(_rodsim, m) {
       .def_readwrite("friction_eps", &SimParams::friction_eps)
       .def_readwrite("friction_ys", &SimParams::friction_ys)
       .def_readwrite("spin_predictor", &SimParams::spin_predictor)
+      .def_readwrite("max_command_advance", &SimParams::max_command_advance)
+      .def_readwrite("max_command_rotation", &SimParams::max_command_rotation)
+      .def_readwrite("max_subcommands", &SimParams::max_subcommands)
       .def("validate", [](const SimParams& p) { validate(p); });
 
   auto rest = points_property(&RodSpec::rest_positions);

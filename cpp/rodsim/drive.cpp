@@ -6,6 +6,14 @@
 
 namespace rodsim {
 
+namespace {
+std::string format(const char* fmt, double a, double b, double c, int limit) {
+  char buf[256];
+  std::snprintf(buf, sizeof buf, fmt, a, b, c, limit);
+  return buf;
+}
+}  // namespace
+
 Drive::Drive(const RodModel& m, const SimParams& p, Constraints& constraints, Stepper& stepper, SimState& state)
     : m_(m), p_(p), cons_(constraints), stepper_(stepper), s_(state), guess_(VecX::Zero(m.ndof)) {
   for (int v = 0; v < m_.nv && bend_vertex_ < 0; ++v)
@@ -42,26 +50,43 @@ StepResult Drive::command(double advance, double rotate, int substeps, double du
   check_field(std::isfinite(duration) && duration > 0, "command_duration_s: must be positive");
   check_field(std::isfinite(advance), "advance_mm: must be finite");
   check_field(std::isfinite(rotate), "rotate_deg: must be finite");
+  const double need_a = std::ceil(std::abs(advance) / p_.max_command_advance - 1e-9);
+  const double need_r = std::ceil(std::abs(rotate) / p_.max_command_rotation - 1e-9);
+  const int limit = p_.max_subcommands;
+  check_field(need_a <= limit, format("advance_mm: %g mm in one command would run as %.0f sub-commands of at most %g mm, "
+                                      "more than max_subcommands (%d)",
+                                      advance * 1e3, need_a, p_.max_command_advance * 1e3, limit));
+  check_field(need_r <= limit, format("rotate_deg: %g deg in one command would run as %.0f sub-commands of at most %g deg, "
+                                      "more than max_subcommands (%d)",
+                                      rotate * 180.0 / M_PI, need_r, p_.max_command_rotation * 180.0 / M_PI, limit));
+  const int pieces = std::max(1, static_cast<int>(std::max(need_a, need_r)));
   StepResult res;
   stepper_.save();
   const double h = duration / substeps;
+  for (int k = 0; k < pieces; ++k) {
+    if (!subcommand(advance / pieces, rotate / pieces, substeps, h, res)) {
+      stepper_.rollback();
+      res.ok = false;
+      return res;
+    }
+  }
+  return res;
+}
+
+bool Drive::subcommand(double advance, double rotate, int substeps, double h, StepResult& res) {
   const DriveState d0 = s_.drive;
   for (int k = 1; k <= substeps; ++k) {
     const double frac = static_cast<double>(k) / substeps;
     set_targets(d0.s_base + advance * frac, d0.theta_base + rotate * frac);
     const double spin = advance == 0.0 ? rotate / substeps : 0.0;
     const bool guess = spin != 0.0 && p_.spin_predictor && predict_spin(spin);
-    if (!stepper_.substep(h, guess ? &guess_ : nullptr, res)) {
-      stepper_.rollback();
-      res.ok = false;
-      return res;
-    }
+    if (!stepper_.substep(h, guess ? &guess_ : nullptr, res)) return false;
   }
   s_.drive.s_base = d0.s_base + advance;
   s_.drive.theta_base = d0.theta_base + rotate;
   s_.drive.inserted = d0.inserted + advance;
   s_.drive.roller_angle = d0.roller_angle + rotate;
-  return res;
+  return true;
 }
 
 bool Drive::predict_spin(double dphi) {

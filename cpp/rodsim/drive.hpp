@@ -1,8 +1,11 @@
 // The robot's roller drive as a prescribed proximal boundary: the base nodes sit on the
 // catheter path at arc length s_base + S_k (S_k their rest arc length from node 0) and the base
 // edge's material angle is theta_base; a command advances s_base and turns theta_base, ramped
-// over its substeps. A rotation starts Newton from the wire spun rigidly about itself (the spin
-// predictor).
+// over its substeps. A command beyond the drive's step limits (SimParams::max_command_advance,
+// max_command_rotation) runs as the fewest equal sub-commands within them, each exactly like a
+// command of its own (so rotate(90 deg) is rotate(45 deg) twice, and the simulated time grows
+// with the count); one that would need more than max_subcommands is rejected. A rotation starts
+// Newton from the wire spun rigidly about itself (the spin predictor).
 #pragma once
 #include <vector>
 #include "constraints.hpp"
@@ -27,6 +30,7 @@ class Drive {
   StepResult command(double advance, double rotate, int substeps, double duration);
 
  private:
+  bool subcommand(double advance, double rotate, int substeps, double h, StepResult& res);
   void set_targets(double s_base, double theta_base);
   bool predict_spin(double dphi);
 

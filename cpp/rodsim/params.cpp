@@ -34,6 +34,9 @@ void validate(const SimParams& p) {
   count(p.min_samples, 1, 1000, "min_samples");
   positive(p.friction_eps, "friction_eps");
   positive(p.friction_ys, "friction_ys");
+  positive(p.max_command_advance, "max_command_advance");
+  positive(p.max_command_rotation, "max_command_rotation");
+  count(p.max_subcommands, 1, 1000000, "max_subcommands");
 }
 
 }  // namespace rodsim

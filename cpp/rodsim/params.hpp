@@ -29,8 +29,11 @@ struct SimParams {
   bool friction = true;
   double friction_eps = 1e-6;   // slip per step below which friction sticks [m]
   double friction_ys = 1e-5;    // slip over which mu falls from static to kinetic [m]
-  // --- robot drive (drive.cpp)
+  // --- robot drive (drive.cpp); the paper's robot step is 0.4 mm or 33 deg
   bool spin_predictor = true;   // start rotation commands from the wire spun rigidly about itself
+  double max_command_advance = 2e-3;       // a larger advance runs as equal sub-commands within this [m]
+  double max_command_rotation = M_PI / 4;  // ... and a larger rotation [rad]
+  int max_subcommands = 1000;   // a command that needs more sub-commands is rejected
 };
 
 // Throws std::invalid_argument naming the first invalid field.

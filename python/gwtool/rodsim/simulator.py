@@ -8,6 +8,7 @@ raise the core's ValueError naming the field. No Python loop runs over nodes or 
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Any, Sequence
 
@@ -17,6 +18,7 @@ from gwtool import _rodsim
 
 MM = 1e-3  # metres per millimetre
 PER_MM = 1e3  # millimetres per metre (outputs: x * PER_MM, as exact as the inputs' x * MM)
+DEG = math.pi / 180.0  # radians per degree (np.deg2rad)
 
 StepResult = _rodsim.StepResult  # ok, iterations, halvings, max_wall_force [N] (cpp/rodsim/params.hpp)
 
@@ -125,7 +127,8 @@ class RodDescription:
 class SimParams:
     """Integrator, contact, friction and drive settings: the core's SimParams, whose fields,
     defaults, units and checks are declared once in cpp/rodsim/params.hpp. Here lengths carry
-    `_mm` (tol_x_mm, max_step_mm, dhat_mm, friction_eps_mm, friction_ys_mm, sample_spacing_mm);
+    `_mm` (tol_x_mm, max_step_mm, dhat_mm, friction_eps_mm, friction_ys_mm, sample_spacing_mm,
+    max_command_advance_mm) and the drive's rotation limit `_deg` (max_command_rotation_deg);
     every other field has the core's name and unit. SimParams(tol_x_mm=1e-4, max_newton=40)."""
 
     FIELDS: tuple[str, ...] = ()  # names here, in the core's order (set below)
@@ -183,6 +186,8 @@ def _field_table() -> dict[str, tuple[str, float]]:
         "sample_spacing": ("sample_spacing_mm", MM),
         "friction_eps": ("friction_eps_mm", MM),
         "friction_ys": ("friction_ys_mm", MM),
+        "max_command_advance": ("max_command_advance_mm", MM),
+        "max_command_rotation": ("max_command_rotation_deg", DEG),
     }
     core_fields = [k for k, v in vars(_rodsim.SimParams).items() if isinstance(v, property)]
     return {converted.get(k, (k, 1.0))[0]: (k, converted.get(k, (k, 1.0))[1]) for k in core_fields}
@@ -316,7 +321,8 @@ class Simulator:
         return self._done(self._core.static_solve(int(load_steps)))
 
     def command(self, advance_mm: float, rotate_deg: float, substeps: int, duration_s: float) -> StepResult:
-        """One robot command at the drive, ramped over `substeps` steps spanning duration_s (all or nothing)."""
+        """One robot command at the drive, ramped over `substeps` steps spanning duration_s (drive.hpp:
+        a command beyond the drive's step limits runs as equal sub-commands; all or nothing)."""
         return self._done(self._core.command(float(advance_mm) * MM, float(np.deg2rad(rotate_deg)), int(substeps), float(duration_s)))
 
     def relax(self, tol_mm_s: float = 1e-3, max_steps: int = 100000, chunk: int = 50) -> int:

@@ -156,7 +156,9 @@ class Wire:
         return res
 
     def step(self, command: Command) -> StepResult:
-        """Apply one robot command (ramped over the substeps) and update the flags."""
+        """Apply one robot command (ramped over the substeps) and update the flags. A command beyond
+        the drive's step limits (SimParams.max_command_advance_mm, max_command_rotation_deg) runs as
+        equal sub-commands, one needing more than max_subcommands raises ValueError naming the field."""
         adv, rot = float(command.advance_mm), float(command.rotate_deg)
         tip_before = self.tip_position
         res = self._run(adv, rot)
