@@ -51,6 +51,7 @@ class Assembly {
   // x <- (H + shift I)^-1 x with the last successful factorisation.
   void solve(VecX& x);
   double max_abs_diagonal() const;
+  double diagonal(int i) const { return banded_ ? band_.diag(i) : dense_(i, i); }
   // The Hessian as a dense symmetric matrix (tests and diagnostics).
   Eigen::MatrixXd hessian_dense() const;
 

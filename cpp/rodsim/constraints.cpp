@@ -48,40 +48,24 @@ void Constraints::check_edge(int j) const {
   check_field(j >= 0 && j < m_.ne && mask_[m_.tdof(j)], "twist_edges: edge " + std::to_string(j) + " is not clamped");
 }
 
-void Constraints::set_prescribed_positions(const std::vector<int>& nodes, const std::vector<Vec3>& x, SimState& s) const {
-  check_field(nodes.size() == x.size(), "positions_mm: one position per node");
+void Constraints::set_node_values(const std::vector<int>& nodes, const std::vector<Vec3>& x, const char* name,
+                                  VecX& into) const {
+  check_field(nodes.size() == x.size(), std::string(name) + ": one value per node");
   for (size_t k = 0; k < nodes.size(); ++k) {
     check_node(nodes[k]);
-    check_field(x[k].allFinite(), "positions_mm: must be finite");
+    check_field(x[k].allFinite(), std::string(name) + ": must be finite");
   }
-  for (size_t k = 0; k < nodes.size(); ++k) s.target.segment<3>(m_.xdof(nodes[k])) = x[k];
+  for (size_t k = 0; k < nodes.size(); ++k) into.segment<3>(m_.xdof(nodes[k])) = x[k];
 }
 
-void Constraints::set_prescribed_twist(const std::vector<int>& edges, const std::vector<double>& theta, SimState& s) const {
-  check_field(edges.size() == theta.size(), "twist: one value per edge");
+void Constraints::set_edge_values(const std::vector<int>& edges, const std::vector<double>& x, const char* name,
+                                  VecX& into) const {
+  check_field(edges.size() == x.size(), std::string(name) + ": one value per edge");
   for (size_t k = 0; k < edges.size(); ++k) {
     check_edge(edges[k]);
-    check_field(std::isfinite(theta[k]), "twist: must be finite");
+    check_field(std::isfinite(x[k]), std::string(name) + ": must be finite");
   }
-  for (size_t k = 0; k < edges.size(); ++k) s.target[m_.tdof(edges[k])] = theta[k];
-}
-
-void Constraints::set_prescribed_velocity(const std::vector<int>& nodes, const std::vector<Vec3>& v, SimState& s) const {
-  check_field(nodes.size() == v.size(), "velocities: one velocity per node");
-  for (size_t k = 0; k < nodes.size(); ++k) {
-    check_node(nodes[k]);
-    check_field(v[k].allFinite(), "velocities: must be finite");
-  }
-  for (size_t k = 0; k < nodes.size(); ++k) s.presc_vel.segment<3>(m_.xdof(nodes[k])) = v[k];
-}
-
-void Constraints::set_prescribed_twist_rate(const std::vector<int>& edges, const std::vector<double>& w, SimState& s) const {
-  check_field(edges.size() == w.size(), "twist_rate: one value per edge");
-  for (size_t k = 0; k < edges.size(); ++k) {
-    check_edge(edges[k]);
-    check_field(std::isfinite(w[k]), "twist_rate: must be finite");
-  }
-  for (size_t k = 0; k < edges.size(); ++k) s.presc_vel[m_.tdof(edges[k])] = w[k];
+  for (size_t k = 0; k < edges.size(); ++k) into[m_.tdof(edges[k])] = x[k];
 }
 
 }  // namespace rodsim

@@ -18,10 +18,18 @@ class Constraints {
   void constrain_to_plane(int axis, SimState& s);
   void release(SimState& s);
 
-  void set_prescribed_positions(const std::vector<int>& nodes, const std::vector<Vec3>& x, SimState& s) const;  // [m]
-  void set_prescribed_twist(const std::vector<int>& edges, const std::vector<double>& theta, SimState& s) const;  // [rad]
-  void set_prescribed_velocity(const std::vector<int>& nodes, const std::vector<Vec3>& v, SimState& s) const;  // [m/s]
-  void set_prescribed_twist_rate(const std::vector<int>& edges, const std::vector<double>& w, SimState& s) const;  // [rad/s]
+  void set_prescribed_positions(const std::vector<int>& nodes, const std::vector<Vec3>& x, SimState& s) const {
+    set_node_values(nodes, x, "positions_mm", s.target);  // [m]
+  }
+  void set_prescribed_twist(const std::vector<int>& edges, const std::vector<double>& theta, SimState& s) const {
+    set_edge_values(edges, theta, "twist", s.target);  // [rad]
+  }
+  void set_prescribed_velocity(const std::vector<int>& nodes, const std::vector<Vec3>& v, SimState& s) const {
+    set_node_values(nodes, v, "velocities", s.presc_vel);  // [m/s]
+  }
+  void set_prescribed_twist_rate(const std::vector<int>& edges, const std::vector<double>& w, SimState& s) const {
+    set_edge_values(edges, w, "twist_rate", s.presc_vel);  // [rad/s]
+  }
 
   bool prescribed(int dof) const { return mask_[dof] != 0; }
   const std::vector<char>& mask() const { return mask_; }
@@ -31,6 +39,9 @@ class Constraints {
   void rebuild_list();
   void check_node(int i) const;
   void check_edge(int j) const;
+  // Values of clamped nodes' positions (or edges' twists) into a dof vector, checked.
+  void set_node_values(const std::vector<int>& nodes, const std::vector<Vec3>& x, const char* name, VecX& into) const;
+  void set_edge_values(const std::vector<int>& edges, const std::vector<double>& x, const char* name, VecX& into) const;
 
   const RodModel& m_;
   std::vector<char> mask_;

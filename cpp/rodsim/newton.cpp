@@ -37,7 +37,14 @@ bool NewtonSolver::direction() {
       if (!ok) shift *= 10.0;
     }
     if (ok && a_.banded()) ok = a_.factor(2.0 * shift);
-    if (debug_enabled()) std::fprintf(stderr, "regularised shift %.3e ok %d\n", shift, ok);
+    if (debug_enabled()) {
+      // The shift is uniform over lengths and angles: compare it with the twist stiffness.
+      double twist_min = kInf;
+      for (int i = 0; i < static_cast<int>(angle_.size()); ++i)
+        if (angle_[i]) twist_min = std::min(twist_min, a_.diagonal(i));
+      std::fprintf(stderr, "regularised shift %.3e ok %d (largest diagonal %.3e, smallest twist diagonal %.3e)\n", shift,
+                   ok, a_.max_abs_diagonal(), twist_min);
+    }
     if (!ok) return false;
   }
   a_.solve(dq_);

@@ -41,6 +41,10 @@ struct RodModel {
   int tdof(int edge) const { return 4 * edge + 3; }  // the edge's material angle [rad]
   int node_a(int edge) const { return edge; }
   int node_b(int edge) const { return (edge + 1) % n; }
+  // The six position dofs of nodes a and b (ascending for a < b).
+  std::array<int, 6> pair_dofs(int a, int b) const {
+    return {xdof(a), xdof(a) + 1, xdof(a) + 2, xdof(b), xdof(b) + 1, xdof(b) + 2};
+  }
   bool banded() const { return !closed; }
 };
 

@@ -74,14 +74,9 @@ bool ExternalLoads::add(const VecX& q, Assembly& a, Record*) {
     // past ~130 degrees of bending, so only the positive half is kept.
     Eigen::SelfAdjointEigenSolver<Mat3> eig(0.5 * (He + He.transpose()));
     He = eig.eigenvectors() * eig.eigenvalues().cwiseMax(0.0).asDiagonal() * eig.eigenvectors().transpose();
-    std::array<int, 6> ix;
     Mat6 H6;
     H6 << He, -He, -He, He;
-    for (int k = 0; k < 3; ++k) {
-      ix[k] = m.xdof(na) + k;
-      ix[3 + k] = m.xdof(nb) + k;
-    }
-    a.add_hessian<6>(ix, H6);
+    a.add_hessian<6>(m.pair_dofs(na, nb), H6);
   }
   return true;
 }

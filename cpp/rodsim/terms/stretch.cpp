@@ -11,7 +11,6 @@ bool Stretch::add(const VecX& q, Assembly& a, Record*) {
   VecX& g = a.gradient();
   Vec6 gs;
   Mat6 Hs;
-  std::array<int, 6> ix;
   for (int j = 0; j < m.ne; ++j) {
     const int na = m.node_a(j), nb = m.node_b(j);
     a.add_energy(stretch_energy(q.segment<3>(m.xdof(na)), q.segment<3>(m.xdof(nb)), m.EA[j], m.rest_len[j],
@@ -20,13 +19,7 @@ bool Stretch::add(const VecX& q, Assembly& a, Record*) {
       g.segment<3>(m.xdof(na)) += gs.segment<3>(0);
       g.segment<3>(m.xdof(nb)) += gs.segment<3>(3);
     }
-    if (hess) {
-      for (int k = 0; k < 3; ++k) {
-        ix[k] = m.xdof(na) + k;
-        ix[3 + k] = m.xdof(nb) + k;
-      }
-      a.add_hessian<6>(ix, Hs);
-    }
+    if (hess) a.add_hessian<6>(m.pair_dofs(na, nb), Hs);
   }
   return true;
 }
