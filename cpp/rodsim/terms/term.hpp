@@ -9,8 +9,9 @@
 //   - quantities lagged over a step (friction's normal forces) are built in end_step() from the
 //     Record of the committed state, and kept in SimState so that snapshots hold them;
 //   - a term coupled to the robot drive reads TermContext::state.drive and the prescribed targets;
-//   - a term with dofs of its own (a condensed shaft) gets them in the dof vector: placed before
-//     x0, next to the drive, they keep the banded Hessian (Assembly's half bandwidth).
+//   - a term with dofs of its own (a condensed shaft) would get them in the dof vector: placed
+//     before x0, next to the drive, they keep the banded Hessian within Assembly's half bandwidth
+//     (RodModel's xdof/tdof then take an offset; not needed by any term yet).
 // Units SI. Nothing in add() may allocate.
 #pragma once
 #include <vector>
