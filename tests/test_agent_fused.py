@@ -1,14 +1,13 @@
-"""The compiled one-pass step computes what torch.optim.Adam + the soft target update compute."""
+"""The bf16 step's compiled one-pass optimiser computes what torch.optim.Adam + the soft target update compute."""
 
 from __future__ import annotations
 
-import numpy as np
 import pytest
 import torch
 
-from gwtool.agent import AgentConfig, RainbowAgent, bf16_supported
-from gwtool.agent.fused import FusedStep, adam_soft_update_, squared_norms
 from gwtool.agent.noisy import NoisyLinear
+from gwtool.agent.update.bf16 import noisy_linear_with
+from gwtool.agent.update.fused import FusedStep, adam_soft_update_, squared_norms
 
 torch.set_num_threads(1)
 
@@ -52,43 +51,6 @@ def test_eager_kernel_is_the_compiled_kernel():
     torch.testing.assert_close(args[6], torch.full((2, 2), 0.5 * expect))
 
 
-def _agent(fused: bool) -> RainbowAgent:
-    agent = RainbowAgent(AgentConfig(buffer_size=800, seed=4, fused_step=fused))
-    rng = np.random.default_rng(1)
-    for ep in range(3):
-        agent.replay.start_episode(rng.integers(0, 255, (84, 84), dtype=np.uint8))
-        for t in range(40):
-            agent.replay.add(int(rng.integers(3)), -0.02, rng.integers(0, 255, (84, 84), dtype=np.uint8), t == 39, False)
-    return agent
-
-
-@pytest.mark.skipif(not bf16_supported(), reason="CPU without bf16 support runs the float32 path")
-def test_agent_with_fused_step_follows_the_autocast_and_torch_adam_path():
-    """Same first batch, same forward; gradients agree to bf16 rounding; Adam moves each weight <= lr."""
-    fast, plain = _agent(True), _agent(False)
-    assert fast.fused is not None and plain.fused is None
-    a, b = fast.update(), plain.update()
-    assert a["loss"] == pytest.approx(b["loss"], rel=1e-6)
-    assert a["grad_norm"] == pytest.approx(b["grad_norm"], rel=1e-3)
-    lr = fast.config.lr
-    for (name, p), q in zip(fast.online.named_parameters(), plain.online.parameters()):
-        m_fast, m_plain = fast.optimizer.state[p]["exp_avg"], plain.optimizer.state[q]["exp_avg"]
-        scale = float(m_plain.abs().max()) + 1e-30
-        # bf16 rounding (2^-8) in the gradients; mu's gradient is the very same GEMM in both paths
-        assert float((m_fast - m_plain).abs().max()) / scale < (1e-6 if name.endswith("weight_mu") else 2e-2), name
-        # Adam's first step is lr * g / (|g| + eps): weights whose gradient is ~0 may step differently
-        assert float((p - q).abs().max()) <= 2.05 * lr, name
-        assert float(((p - q).abs() > 1e-6).float().mean()) < 0.03, name
-    for _ in range(3):  # and the two stay on the same learning trajectory
-        a, b = fast.update(), plain.update()
-    assert a["loss"] == pytest.approx(b["loss"], rel=2e-2)
-    assert float(fast.optimizer.state[fast.online.adv_hidden.weight_mu]["step"]) == 4
-    # the bf16 copies the forward reads are those of the current masters
-    layer = fast.online.value_hidden
-    assert torch.equal(layer.shadow[0], layer.weight_mu.detach().bfloat16())
-    assert torch.equal(fast.target.adv_hidden.shadow[1], fast.target.adv_hidden.weight_sigma.detach().bfloat16())
-
-
 def test_sigma_gradient_is_the_mu_gradient_times_the_noise_outer_product():
     """The identity the fused path relies on, and the sigma-free backward's other gradients, in float64."""
     layer = NoisyLinear(30, 6, 0.5).double()
@@ -102,9 +64,10 @@ def test_sigma_gradient_is_the_mu_gradient_times_the_noise_outer_product():
     torch.testing.assert_close(ref["weight_sigma"], ref["weight_mu"] * outer)
     layer.zero_grad()
     x.grad = None
-    layer.shadow = (layer.weight_mu.detach().clone().requires_grad_(), layer.weight_sigma.detach().clone())
-    (layer(x) * upstream).sum().backward()
-    torch.testing.assert_close(layer.shadow[0].grad, ref["weight_mu"])
+    copies = (layer.weight_mu.detach().clone().requires_grad_(), layer.weight_sigma.detach().clone())
+    (noisy_linear_with(layer, x, copies, noisy=True) * upstream).sum().backward()
+    assert layer.weight_mu.grad is None and layer.weight_sigma.grad is None
+    torch.testing.assert_close(copies[0].grad, ref["weight_mu"])
     torch.testing.assert_close(x.grad, ref_x)
     torch.testing.assert_close(layer.bias_mu.grad, ref["bias_mu"])
     torch.testing.assert_close(layer.bias_sigma.grad, ref["bias_sigma"])

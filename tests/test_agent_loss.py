@@ -67,7 +67,9 @@ def test_priorities_are_per_row_kl_and_zero_for_a_perfect_prediction():
 
 
 def _filled(seed=0, **kw) -> RainbowAgent:
-    agent = RainbowAgent(AgentConfig(buffer_size=500, precision="fp32", seed=seed, **kw))
+    # the reference step: every parameter has its .grad when torch's Adam steps (the fast steps equal it:
+    # test_agent_update_steps)
+    agent = RainbowAgent(AgentConfig(buffer_size=500, update_step="plain", seed=seed, **kw))
     rng = np.random.default_rng(seed)
     agent.replay.start_episode(rng.integers(0, 255, (84, 84), dtype=np.uint8))
     for t in range(60):

@@ -6,14 +6,14 @@ import numpy as np
 import pytest
 import torch
 
-from gwtool.agent import AgentConfig, RainbowAgent, bf16_supported
+from gwtool.agent import AgentConfig, RainbowAgent
 from gwtool.agent.noisy import NoisyLinear
 
 torch.set_num_threads(1)
 
 
 def _agent(**kw) -> RainbowAgent:
-    agent = RainbowAgent(AgentConfig(buffer_size=600, precision="fp32", **kw))
+    agent = RainbowAgent(AgentConfig(buffer_size=600, **kw))
     rng = np.random.default_rng(0)
     r = agent.replay
     for ep in range(3):
@@ -75,30 +75,19 @@ def test_acting_reuses_the_current_noise_and_evaluation_uses_mean_weights():
     assert agent.act_greedy(obs) == int(np.argmax(mean_q))
 
 
-def test_soft_update_blends_parameters_by_tau_and_leaves_noise_buffers_alone():
-    agent = _agent()
+@pytest.mark.parametrize("step", ["plain", "fp32"])
+def test_soft_update_blends_parameters_by_tau_and_leaves_noise_buffers_alone(step):
+    agent = _agent(update_step=step)
     with torch.no_grad():
         for p in agent.online.parameters():
             p.add_(1.0)
     before_t = [p.clone() for p in agent.target.parameters()]
     online = [p.clone() for p in agent.online.parameters()]
     eps_t, eps_o = _eps(agent.target), _eps(agent.online)
-    agent.soft_update()
+    agent.step.soft_update()
     tau = agent.config.tau
     for t0, o, t1 in zip(before_t, online, agent.target.parameters()):
         torch.testing.assert_close(t1, (1 - tau) * t0 + tau * o, atol=1e-6, rtol=1e-6)
     for a, b in zip(eps_t, _eps(agent.target)):
         assert torch.equal(a, b)
     assert all(not torch.equal(a, b) for a, b in zip(eps_o, _eps(agent.target)))
-
-
-@pytest.mark.skipif(not bf16_supported(), reason="CPU without bf16 support runs the float32 path")
-def test_bf16_forward_stays_within_a_fraction_of_an_atom_of_float32():
-    """bf16 autocast (used on AMX CPUs) moves expected Q by far less than the 0.04 atom spacing."""
-    fast = RainbowAgent(AgentConfig(buffer_size=100, seed=9), with_replay=False)
-    exact = RainbowAgent(AgentConfig(buffer_size=100, seed=9, precision="fp32"), with_replay=False)
-    exact.online.load_state_dict(fast.online.state_dict())
-    obs = np.random.default_rng(5).integers(0, 255, (16, 4, 84, 84), dtype=np.uint8)
-    for noisy in (False, True):
-        diff = np.abs(fast.q_values(obs, noisy=noisy) - exact.q_values(obs, noisy=noisy))
-        assert diff.max() < 0.004

@@ -64,27 +64,3 @@ def test_checkpoint_of_another_spec_is_a_clear_error(tmp_path):
     bad.write_bytes(b"not a checkpoint")
     with pytest.raises(GwtoolError, match="junk.pt"):
         RainbowAgent.load(bad)
-
-
-def test_target_forward_on_a_second_thread_gives_the_same_update():
-    logs = []
-    for parallel in (False, True):
-        agent = RainbowAgent(AgentConfig(buffer_size=2000, seed=7, parallel_target=parallel, fused_step=False))
-        _fill(agent, np.random.default_rng(4))
-        logs.append([agent.update() for _ in range(3)])
-    assert logs[0] == logs[1]
-
-
-def test_target_computation_builds_no_autograd_graph():
-    agent = RainbowAgent(AgentConfig(buffer_size=2000, seed=8))
-    _fill(agent, np.random.default_rng(5))
-    batch = agent.replay.sample(8)
-    grad_modes = []
-    for net in (agent.online, agent.target):
-        forward = net.forward
-        net.forward = lambda *a, _f=forward, **k: (grad_modes.append(torch.is_grad_enabled()), _f(*a, **k))[1]
-    with torch.enable_grad():
-        m1, mn = agent.targets(batch)
-    assert grad_modes == [False, False]  # double-Q selection and evaluation both run without autograd
-    assert not m1.requires_grad and not mn.requires_grad
-    torch.testing.assert_close(m1.sum(1), torch.ones(8), atol=1e-5, rtol=0)

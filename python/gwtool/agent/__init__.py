@@ -1,9 +1,10 @@
 """Rainbow + DQfD learner: network, prioritised replay, loss and the RainbowAgent API."""
 
-from gwtool.agent.agent import RainbowAgent, bf16_supported, read_checkpoint
+from gwtool.agent.agent import RainbowAgent, read_checkpoint
 from gwtool.agent.config import AgentConfig
 from gwtool.agent.network import ARCHITECTURE, RainbowNetwork
 from gwtool.agent.replay import PrioritizedReplay, ReplayBatch
+from gwtool.agent.update import bf16_supported
 
 __all__ = [
     "ARCHITECTURE",

@@ -8,6 +8,9 @@ from typing import Any
 from gwtool.errors import GwtoolError
 
 PRECISIONS = ("fp32", "bf16")
+UPDATE_STEPS = ("auto", "plain", "fp32", "bf16")
+# settings of earlier versions that the update steps now decide; ignored when read from old checkpoints
+RETIRED = ("channels_last", "fused_step")
 
 
 @dataclass
@@ -44,15 +47,16 @@ class AgentConfig:
     margin: float = 0.8
     margin_weight: float = 1.0
     pretrain_steps: int = 1000
-    # execution
-    precision: str = "bf16"  # "bf16" autocast on CPUs with AMX/AVX-512-bf16, else "fp32"
-    channels_last: bool = True
-    fused_step: bool = True  # with bf16: one compiled pass for Adam + soft update + bf16 copies of the wide layers
-    parallel_target: bool = False  # run the target net's forward on a second thread, overlapping the online passes
+    # execution (how the update runs, not what it computes: gwtool.agent.update)
+    update_step: str = "auto"  # "auto" (fastest native step of this CPU), "plain" (the reference), "fp32", "bf16"
+    precision: str = "bf16"  # "fp32" keeps "auto" off bf16 even on CPUs with native bf16 (AMX, AVX-512-bf16)
+    parallel_target: bool = False  # fast steps: the target net's forward on a helper thread, overlapping the online passes
     seed: int = 0
 
     def __post_init__(self) -> None:
         problems = []
+        if self.update_step not in UPDATE_STEPS:
+            problems.append(f"update_step must be one of {UPDATE_STEPS}, got {self.update_step!r}")
         if self.precision not in PRECISIONS:
             problems.append(f"precision must be one of {PRECISIONS}, got {self.precision!r}")
         if not self.v_min < self.v_max:
@@ -76,8 +80,9 @@ class AgentConfig:
 
     @classmethod
     def from_dict(cls, data: dict[str, Any], path: object | None = None) -> "AgentConfig":
-        """Build from a dict, rejecting unknown keys with a clear error."""
+        """Build from a dict, rejecting unknown keys with a clear error (retired ones are dropped)."""
         known = {f.name for f in fields(cls)}
+        data = {k: v for k, v in data.items() if k not in RETIRED}
         unknown = sorted(set(data) - known)
         if unknown:
             raise GwtoolError(f"unknown agent config keys: {', '.join(unknown)}", path)

@@ -35,8 +35,6 @@ class RainbowNetwork(nn.Module):
         super().__init__()
         self.n_actions = n_actions
         self.atoms = atoms
-        self.channels_last = False  # set by the agent together with .to(memory_format=channels_last)
-        self.bf16 = False  # bf16 autocast for the convolutions and the two wide hidden layers
         self.features = nn.Sequential(
             nn.Conv2d(in_channels, 32, kernel_size=8, stride=4, padding=1),
             nn.ReLU(),
@@ -56,6 +54,10 @@ class RainbowNetwork(nn.Module):
         """The noisy layers by name (for noise resampling and per-layer noise-scale logging)."""
         return {n: m for n, m in self.named_modules() if isinstance(m, NoisyLinear)}
 
+    def hidden_layers(self) -> list[NoisyLinear]:
+        """The wide first layer of each stream (value, advantage): most of the weights and of the FLOPs."""
+        return [self.value_hidden, self.adv_hidden]
+
     def head_layers(self) -> list[NoisyLinear]:
         """The final layer of each stream (re-initialised by `reset_head`, the paper's D2)."""
         return [self.value_out, self.adv_out]
@@ -64,22 +66,19 @@ class RainbowNetwork(nn.Module):
         for layer in self.noisy_layers().values():
             layer.reset_noise(generator)
 
-    def preprocess(self, obs: torch.Tensor) -> torch.Tensor:
-        """uint8 stacks -> pixel values / 255 in the compute dtype and layout (bf16 holds 0..255 exactly)."""
-        if self.channels_last:
-            obs = obs.contiguous(memory_format=torch.channels_last)
-        return obs.to(torch.bfloat16 if self.bf16 else torch.float32) * (1.0 / 255.0)
+    @staticmethod
+    def preprocess(obs: torch.Tensor) -> torch.Tensor:
+        """uint8 stacks -> float32 pixel values / 255 (in the memory layout they come in)."""
+        return obs.to(torch.float32) * (1.0 / 255.0)
+
+    def head(self, hidden_value: torch.Tensor, hidden_adv: torch.Tensor, noisy: bool = True) -> torch.Tensor:
+        """Atom logits (B, A, Z) from the two streams' hidden activations (after their ReLU)."""
+        v = self.value_out(hidden_value, noisy).view(-1, 1, self.atoms)
+        a = self.adv_out(hidden_adv, noisy).view(-1, self.n_actions, self.atoms)
+        return v + a - a.mean(dim=1, keepdim=True)
 
     def forward(self, obs: torch.Tensor, noisy: bool = True) -> torch.Tensor:
         """Atom logits from uint8 stacks or from already `preprocess`ed input."""
         x = self.preprocess(obs) if obs.dtype == torch.uint8 else obs
-        with torch.autocast("cpu", dtype=torch.bfloat16, enabled=self.bf16):
-            h = self.features(x)
-            hv = torch.relu(self.value_hidden(h, noisy))
-            ha = torch.relu(self.adv_hidden(h, noisy))
-        # the small output layers stay float32 (also inside a caller's autocast region) so atom logits and
-        # expected Q keep full precision
-        with torch.autocast("cpu", enabled=False):
-            v = self.value_out(hv.float(), noisy).view(-1, 1, self.atoms)
-            a = self.adv_out(ha.float(), noisy).view(-1, self.n_actions, self.atoms)
-        return v + a - a.mean(dim=1, keepdim=True)
+        h = self.features(x)
+        return self.head(torch.relu(self.value_hidden(h, noisy)), torch.relu(self.adv_hidden(h, noisy)), noisy)

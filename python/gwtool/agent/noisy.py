@@ -1,8 +1,8 @@
-"""Factored-Gaussian noisy linear layer (Fortunato et al. 2017) with a factored forward pass.
+"""Factored-Gaussian noisy linear layer (Fortunato et al. 2017).
 
-The weight noise is sigma_w * (eps_out outer eps_in); instead of materialising that (out, in) matrix,
-the forward computes x @ mu_w.T + eps_out * ((x * eps_in) @ sigma_w.T), which is the same function
-with the same gradients and no full-size temporaries.
+The weight noise is sigma_w * (eps_out outer eps_in). The forward computes
+x @ mu_w.T + eps_out * ((x * eps_in) @ sigma_w.T), the same function with the same gradients as
+materialising that (out, in) matrix, but reading each weight matrix once (the cheap form for acting).
 """
 
 from __future__ import annotations
@@ -17,29 +17,6 @@ def _scaled_noise(size: int, generator: torch.Generator | None, device: torch.de
     """f(x) = sign(x) sqrt(|x|) of standard normal samples (the paper's factored noise)."""
     x = torch.randn(size, generator=generator, device=device)
     return x.sign() * x.abs().sqrt()
-
-
-class _SigmaFreeNoisyLinear(torch.autograd.Function):
-    """The factored noisy forward whose backward skips the sigma-weight GEMM.
-
-    With shared noise, dL/dsigma_w = eps_out (outer) eps_in * dL/dmu_w exactly, so only dL/dmu_w is
-    computed here; the fused optimiser step forms the sigma gradient from it on the fly.
-    """
-
-    @staticmethod
-    def forward(ctx, x, w_mu, w_sigma, b_mu, b_sigma, eps_in, eps_out):
-        ctx.save_for_backward(x, w_mu, w_sigma, eps_in, eps_out)
-        y = nn.functional.linear(x, w_mu, b_mu)
-        noise = nn.functional.linear(x * eps_in.to(x.dtype), w_sigma)
-        return y + noise * eps_out.to(noise.dtype) + b_sigma * eps_out
-
-    @staticmethod
-    def backward(ctx, grad):
-        x, w_mu, w_sigma, eps_in, eps_out = ctx.saved_tensors
-        g = grad.to(x.dtype)
-        grad_x = g @ w_mu + ((g * eps_out.to(g.dtype)) @ w_sigma) * eps_in.to(g.dtype)
-        grad_mu = g.t() @ x
-        return grad_x, grad_mu, None, g.sum(0).float(), (grad * eps_out).sum(0), None, None
 
 
 class NoisyLinear(nn.Module):
@@ -60,10 +37,6 @@ class NoisyLinear(nn.Module):
         self.bias_sigma = nn.Parameter(torch.empty(out_features))
         self.register_buffer("eps_in", torch.zeros(in_features))
         self.register_buffer("eps_out", torch.zeros(out_features))
-        # optional bf16 copies (mu, sigma) of the weights that forward uses instead of the float32 masters;
-        # kept in step with the masters by the agent's fused optimiser step. When the mu copy requires grad,
-        # the backward yields dL/dmu only (see _SigmaFreeNoisyLinear).
-        self.shadow: tuple[torch.Tensor, torch.Tensor] | None = None
         self.reset_parameters()
 
     def reset_parameters(self) -> None:
@@ -82,18 +55,19 @@ class NoisyLinear(nn.Module):
         self.eps_out.copy_(_scaled_noise(self.out_features, generator, self.eps_out.device))
 
     def forward(self, x: torch.Tensor, noisy: bool = True) -> torch.Tensor:
-        w_mu, w_sigma = (self.weight_mu, self.weight_sigma) if self.shadow is None else self.shadow
-        if noisy and self.shadow is not None and w_mu.requires_grad and torch.is_grad_enabled():
-            return _SigmaFreeNoisyLinear.apply(x, w_mu, w_sigma, self.bias_mu, self.bias_sigma, self.eps_in, self.eps_out)
-        y = nn.functional.linear(x, w_mu, self.bias_mu)
+        y = nn.functional.linear(x, self.weight_mu, self.bias_mu)
         if not noisy:
             return y
-        noise = nn.functional.linear(x * self.eps_in.to(x.dtype), w_sigma)
-        return y + noise * self.eps_out.to(noise.dtype) + self.bias_sigma * self.eps_out
+        noise = nn.functional.linear(x * self.eps_in, self.weight_sigma)
+        return y + noise * self.eps_out + self.bias_sigma * self.eps_out
 
     def materialised_weight(self) -> torch.Tensor:
-        """The full noisy weight matrix (for reference implementations and tests)."""
-        return self.weight_mu + self.weight_sigma * torch.outer(self.eps_out, self.eps_in)
+        """The full noisy weight matrix mu_w + sigma_w * (eps_out outer eps_in)."""
+        return torch.addcmul(self.weight_mu, self.weight_sigma, torch.outer(self.eps_out, self.eps_in))
+
+    def noisy_bias(self) -> torch.Tensor:
+        """mu_b + sigma_b * eps_out."""
+        return torch.addcmul(self.bias_mu, self.bias_sigma, self.eps_out)
 
     def noise_scale(self) -> float:
         """Mean |sigma_w|: how much exploration noise this layer still carries."""

@@ -1,4 +1,4 @@
-"""One-pass optimiser step for the four wide noisy matrices (the 3136x512 mu and sigma of both streams).
+"""One-pass optimiser step of the bf16 path for the four wide noisy matrices (the 3136x512 mu and sigma of both streams).
 
 Per update the learner must, for each of these 1.6M-element matrices: apply Adam with L2 weight decay
 (exactly torch.optim.Adam's arithmetic, clipped gradient), blend the target net by tau, and refresh the
