@@ -1,10 +1,14 @@
 """Updates per second of gwtool's RainbowAgent against a plain implementation of the same network.
 
-Both learn from the same prioritised replay (batch 32, 1-step + 10-step C51 terms, DQfD margin on
-demonstration rows, grad clip, soft target update). The plain reference materialises the noisy
-weights, runs every forward separately in float32 NCHW and uses torch's default Adam. Rounds of
-the two alternate in one process so that the shared CPU's load hits both alike.
-Usage: python benchmarks/agent_speed.py [--threads 1] [--rounds 5] [--updates 15]
+All variants learn from the same prioritised replay (batch 32, 1-step + 10-step C51 terms, DQfD margin
+on demonstration rows, grad clip, soft target update). The textbook reference materialises the noisy
+weights, runs every forward separately in float32 and uses torch's default Adam; "ours" is the update
+step "auto" picks on this CPU (gwtool.agent.update). Rounds of the variants alternate in one process so
+that the shared CPU's load hits all alike; CPU-time rates discount time slices lost to other processes.
+FLOPs per update are counted (matrix products and convolutions) on one reference update; the share of
+peak uses benchmarks/cpu.py. `--stage` also times the P2 environment and acting, and estimates the wall
+time of one 1000-episode proximal stage from the measured rates.
+Usage: python benchmarks/agent_speed.py [--threads 1] [--rounds 5] [--updates 12] [--stage]
 """
 
 from __future__ import annotations
@@ -12,18 +16,23 @@ from __future__ import annotations
 import argparse
 import copy
 import os
-import platform
 import statistics
-import subprocess
+import sys
 import time
+from pathlib import Path
 
 import numpy as np
 import torch
 from torch import nn
+from torch.utils.flop_counter import FlopCounterMode
 
 from gwtool.agent import AgentConfig, RainbowAgent, bf16_supported
 from gwtool.agent.loss import dqfd_loss, expected_q, project_floor_ceil
 from gwtool.agent.network import RainbowNetwork
+from gwtool.agent.update import choose_step
+
+sys.path.insert(0, str(Path(__file__).parent))
+from cpu import cpu_info, sgemm_rate  # noqa: E402
 
 
 class PlainNoisyLinear(nn.Module):
@@ -107,20 +116,6 @@ class PlainLearner:
         self.replay.update_priorities(batch.indices, terms.priorities.numpy())
 
 
-OURS = "ours (bf16 + channels_last + compiled fused step)"
-
-
-def cpu_model() -> str:
-    try:
-        out = subprocess.run(["lscpu"], capture_output=True, text=True, check=True).stdout
-        flags = next((l for l in out.splitlines() if l.startswith("Flags")), "")
-        name = next((l.split(":", 1)[1].strip() for l in out.splitlines() if l.startswith("Model name")), "?")
-        extras = [f for f in ("avx512f", "avx512_bf16", "amx_bf16", "amx_tile") if f" {f}" in flags]
-        return f"{name} ({os.cpu_count()} CPUs; {' '.join(extras)})"
-    except (OSError, subprocess.CalledProcessError):
-        return platform.processor() or "unknown"
-
-
 def filled_agent(config: AgentConfig, seed: int = 0) -> RainbowAgent:
     """An agent whose replay holds 20 agent episodes and 4 demonstration episodes of random frames."""
     agent = RainbowAgent(config)
@@ -137,11 +132,42 @@ def filled_agent(config: AgentConfig, seed: int = 0) -> RainbowAgent:
 
 
 def rate(fn, n: int) -> tuple[float, float]:
-    """(updates per wall-clock second, updates per second of this process's CPU time)."""
+    """(calls per wall-clock second, calls per second of this process's CPU time)."""
     t0, c0 = time.perf_counter(), time.process_time()
     for _ in range(n):
         fn()
     return n / (time.perf_counter() - t0), n / (time.process_time() - c0)
+
+
+def flops_per_update(agent: RainbowAgent) -> tuple[float, dict[str, float]]:
+    """FLOPs of one reference update (5 forwards of 32 stacks, 1 backward), by operator."""
+    reference = PlainLearner(agent)
+    with FlopCounterMode(display=False) as counter:
+        reference.update()
+    counts = counter.get_flop_counts().get("Global", {})
+    return float(counter.get_total_flops()), {str(op).removeprefix("aten."): float(f) for op, f in counts.items()}
+
+
+def stage_costs(agent: RainbowAgent, steps: int = 200) -> tuple[float, float, float, float]:
+    """(env CPU-s, env wall-s, act CPU-s, act wall-s) per step of the P2 environment (random actions)."""
+    from gwtool.train.envs import make_env
+    from gwtool.train.presets import compose_config
+
+    env = make_env(compose_config("P2", episodes=1, seed=0))
+    rng = np.random.default_rng(0)
+    obs, _ = env.reset(seed=0)
+    env_cpu = env_wall = act_cpu = act_wall = 0.0
+    for _ in range(steps):
+        t0, c0 = time.perf_counter(), time.process_time()
+        agent.act(obs)
+        t1, c1 = time.perf_counter(), time.process_time()
+        obs, _, terminated, truncated, _ = env.step(int(rng.integers(3)))
+        if terminated or truncated:
+            obs, _ = env.reset(seed=int(rng.integers(1 << 31)))
+        act_wall, act_cpu = act_wall + t1 - t0, act_cpu + c1 - c0
+        env_wall, env_cpu = env_wall + time.perf_counter() - t1, env_cpu + time.process_time() - c1
+    env.close()
+    return env_cpu / steps, env_wall / steps, act_cpu / steps, act_wall / steps
 
 
 def main() -> None:
@@ -149,42 +175,79 @@ def main() -> None:
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--rounds", type=int, default=5)
     ap.add_argument("--updates", type=int, default=12)
+    ap.add_argument("--stage", action="store_true", help="also time env + acting and estimate a 1000-episode stage")
+    ap.add_argument("--stage-steps", type=int, default=150_000, help="environment steps of the stage (after the fill)")
+    ap.add_argument("--fill-steps", type=int, default=10_000)
     args = ap.parse_args()
     torch.set_num_threads(args.threads)
     torch.manual_seed(0)
-    print(f"cpu: {cpu_model()}")
+    cpu = cpu_info()
+    print(f"cpu: {cpu.describe()}")
     print(f"torch {torch.__version__}: intra-op threads {torch.get_num_threads()}, inter-op {torch.get_num_interop_threads()}, "
-          f"OMP_NUM_THREADS={os.environ.get('OMP_NUM_THREADS', 'unset')}, mkldnn bf16 {bf16_supported()}, "
+          f"OMP_NUM_THREADS={os.environ.get('OMP_NUM_THREADS', 'unset')}, "
+          f"OMP_WAIT_POLICY={os.environ.get('OMP_WAIT_POLICY', 'unset')}, mkldnn bf16 {bf16_supported()}, "
           f"load average {os.getloadavg()[0]:.2f}")
-    variants = {
-        OURS: AgentConfig(buffer_size=4000),
-        "ours + target forward on a second thread": AgentConfig(buffer_size=4000, parallel_target=True),
-        "ours, bf16 autocast without the compiled step": AgentConfig(buffer_size=4000, fused_step=False),
-        "ours, float32 (factored noise, fused Adam, shared passes)": AgentConfig(buffer_size=4000, precision="fp32", channels_last=False),
-    }
+    auto = choose_step(AgentConfig())
+    ours = f"ours (update step '{auto}')"
+    variants = {ours: AgentConfig(buffer_size=4000)}
+    if auto != "fp32":
+        variants["fp32 step"] = AgentConfig(buffer_size=4000, update_step="fp32")
+    variants[f"{auto} step + target forward on a helper thread"] = AgentConfig(buffer_size=4000, parallel_target=True)
+    variants["plain step (the agent's reference)"] = AgentConfig(buffer_size=4000, update_step="plain")
     agents = {name: filled_agent(cfg) for name, cfg in variants.items()}
-    plain = PlainLearner(filled_agent(AgentConfig(buffer_size=4000, precision="fp32", channels_last=False)))
-    runners = {**{n: a.update for n, a in agents.items()}, "plain reference": plain.update}
-    for fn in runners.values():  # warm-up (allocator, oneDNN primitive caches)
+    flops, by_op = flops_per_update(filled_agent(AgentConfig(buffer_size=4000, update_step="plain")))
+    plain = PlainLearner(filled_agent(AgentConfig(buffer_size=4000, update_step="plain")))
+    reference = "textbook reference"
+    runners = {**{n: a.update for n, a in agents.items()}, reference: plain.update}
+    for fn in runners.values():  # warm-up (allocator, oneDNN primitive caches, compilation)
         rate(fn, 3)
     rates: dict[str, list[float]] = {n: [] for n in runners}
     cpu_rates: dict[str, list[float]] = {n: [] for n in runners}
     for _ in range(args.rounds):
         for name, fn in runners.items():
-            wall, cpu = rate(fn, args.updates)
+            wall, cpu_rate = rate(fn, args.updates)
             rates[name].append(wall)
-            cpu_rates[name].append(cpu)
+            cpu_rates[name].append(cpu_rate)
     print("median over rounds; CPU-time rates discount time slices lost to other processes on a shared machine")
     for name, rs in rates.items():
-        med, cpu = statistics.median(rs), statistics.median(cpu_rates[name])
-        print(f"{name:58s} {med:6.2f} updates/s {1000 / med:7.1f} ms/update | {cpu:6.2f} per CPU-s "
+        med, per_cpu = statistics.median(rs), statistics.median(cpu_rates[name])
+        print(f"{name:52s} {med:6.2f} updates/s {1000 / med:7.1f} ms/update | {per_cpu:6.2f} per CPU-s "
               f"(rounds: {', '.join(f'{r:.1f}' for r in rs)})")
-    ours, ref = statistics.median(rates[OURS]), statistics.median(rates["plain reference"])
+    ups, ref = statistics.median(rates[ours]), statistics.median(rates[reference])
+    ups_cpu = statistics.median(cpu_rates[ours])
     # the speedup is the median of per-round ratios: each round times both back to back under similar load
-    speedup = statistics.median(o / r for o, r in zip(rates[OURS], rates["plain reference"]))
-    cpu_speedup = statistics.median(o / r for o, r in zip(cpu_rates[OURS], cpu_rates["plain reference"]))
-    print(f"cpu_time_speedup={cpu_speedup:.2f} load_average_end={os.getloadavg()[0]:.2f}")
-    print(f"speedup={speedup:.2f} updates_per_s={ours:.2f} reference_updates_per_s={ref:.2f}")
+    speedup = statistics.median(o / r for o, r in zip(rates[ours], rates[reference]))
+    cpu_speedup = statistics.median(o / r for o, r in zip(cpu_rates[ours], cpu_rates[reference]))
+
+    sgemm = sgemm_rate()
+    nominal = cpu.nominal_peak_gflops()
+    peak = max(nominal, sgemm * cpu.cores)
+    reached = flops * ups / 1e9
+    print(f"work: {flops / 1e9:.3f} GFLOP per update ({', '.join(f'{k} {v / 1e9:.2f}' for k, v in by_op.items())})")
+    print(f"peak: {cpu.cores} cores x {cpu.flop_per_cycle} FLOP/cycle x {cpu.clock_ghz:.2f} GHz = {nominal:.1f} GFLOP/s; "
+          f"one thread sustains {sgemm:.1f} GFLOP/CPU-s in a 1024^3 sgemm -> peak taken as {peak:.1f} GFLOP/s")
+    print(f"ours reaches {reached:.1f} GFLOP/s wall ({reached / peak:.1%} of the CPU's peak), "
+          f"{flops * ups_cpu / 1e9:.1f} GFLOP per CPU-s ({flops * ups_cpu / 1e9 / (peak / cpu.cores):.1%} of one core's)")
+    print(f"30 updates/s would need {30 * flops / 1e9:.0f} GFLOP/s ({30 * flops / 1e9 / peak:.0%} of peak)")
+    summary = (f"speedup={speedup:.2f} updates_per_s={ups:.2f} reference_updates_per_s={ref:.2f} "
+               f"cpu_time_speedup={cpu_speedup:.2f} updates_per_cpu_s={ups_cpu:.2f} gflop_per_update={flops / 1e9:.3f} "
+               f"gflops={reached:.1f} peak_share={reached / peak:.3f}")
+    if args.stage:
+        env_cpu, env_wall, act_cpu, act_wall = stage_costs(agents[ours])
+        n_updates = args.stage_steps // AgentConfig().update_every
+        steps = args.fill_steps + args.stage_steps
+        print(f"P2 env step {env_wall * 1e3:.2f} ms wall / {env_cpu * 1e3:.2f} ms CPU; act {act_wall * 1e3:.2f} ms wall / "
+              f"{act_cpu * 1e3:.2f} ms CPU")
+        for label, e, a, u in (("wall-clock rates as measured now", env_wall, act_wall, 1 / ups),
+                               ("CPU-time rates (an otherwise idle machine)", env_cpu, act_cpu, 1 / ups_cpu)):
+            minutes = (steps * e + args.stage_steps * a + n_updates * u) / 60
+            print(f"stage estimate from {label}: {args.fill_steps} fill + {args.stage_steps} steps, {n_updates} updates: "
+                  f"env {steps * e / 60:.1f} + act {args.stage_steps * a / 60:.1f} + updates {n_updates * u / 60:.1f} "
+                  f"= {minutes:.1f} min")
+        stage_min = (steps * env_cpu + args.stage_steps * act_cpu + n_updates / ups_cpu) / 60
+        summary += f" stage_min_cpu_time={stage_min:.1f}"
+    print(f"load_average_end={os.getloadavg()[0]:.2f}")
+    print(summary)
 
 
 if __name__ == "__main__":

@@ -14,11 +14,14 @@ from __future__ import annotations
 
 import argparse
 import csv
-import platform
+import sys
 import time
 from pathlib import Path
 
 import numpy as np
+
+sys.path.insert(0, str(Path(__file__).parent))
+from cpu import cpu_info  # noqa: E402
 
 PAPER = {"ep95": 188, "ep99": 216, "steps_last100": 63.1, "steps_sd": 19.4, "wall_min": 270.0}
 
@@ -52,16 +55,6 @@ def analyse(run: Path, window: int) -> dict:
     }
 
 
-def _cpu_model() -> str:
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or platform.machine()
-
-
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--episodes", type=int, default=1000)
@@ -76,6 +69,7 @@ def main() -> None:
     args = parser.parse_args()
 
     wall_min = None
+    counters = None
     if args.run is None:
         from gwtool.train.loop import train
         from gwtool.train.presets import compose_config
@@ -89,6 +83,7 @@ def main() -> None:
             result = train(cfg, args.out, progress=not args.no_progress)
         wall_min = (time.perf_counter() - t0) / 60.0
         run = args.out
+        counters = None if args.resume else result.counters  # a resumed run counts earlier work too
         print(result.summary())
     else:
         run = args.run
@@ -97,7 +92,10 @@ def main() -> None:
         wall_min = m["episode_wall_min"]
     import torch
 
-    print(f"cpu: {_cpu_model()}, torch threads {torch.get_num_threads()}")
+    print(f"cpu: {cpu_info().describe()}, torch threads {torch.get_num_threads()}")
+    if counters is not None:
+        print(f"work: {counters.fill_steps} fill steps, {counters.train_steps} training steps, {counters.updates} updates "
+              f"({counters.updates / (wall_min * 60):.2f} updates per second of the whole run)")
     print(f"run: {run} ({m['episodes']} episodes; success window {args.window}, full windows only)")
     fmt = (lambda v: "none" if v is None else str(v))
     print(f"{'':>8} {'ep95':>6} {'ep99':>6} {'steps last 100':>18} {'wall min':>9}")
