@@ -66,10 +66,10 @@ class Fp32Step(PlainStep):
         future: Future | None = self._helper.submit(self._target_probs, x[b:]) if self._helper else None
         hidden = materialised(self.online)
         logits = forward_with(self.online, x[:b], hidden)
-        with torch.no_grad():
-            best = expected_q(forward_with(self.online, x[b:], [(w.detach(), c.detach()) for w, c in hidden]), self.z)
+        with torch.no_grad():  # double Q: the online net (same W, no graph) selects, the target net evaluates
+            q_next = expected_q(forward_with(self.online, x[b:], [(w.detach(), c.detach()) for w, c in hidden]), self.z)
             probs = self._target_probs(x[b:]) if future is None else future.result()
-            target_1, target_n = self.project(batch, probs[torch.arange(2 * b), best.argmax(1)])
+            target_1, target_n = self.project(batch, probs[torch.arange(2 * b), q_next.argmax(1)])
         terms = self.loss(logits, batch, target_1, target_n)
         self.optimizer.zero_grad(set_to_none=True)
         terms.total.backward()
