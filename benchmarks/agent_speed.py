@@ -13,9 +13,14 @@ Usage: python benchmarks/agent_speed.py [--threads 1] [--rounds 5] [--updates 12
 
 from __future__ import annotations
 
+import os
+
+# two intra-op threads spin-wait at OpenMP barriers and collapse when other processes use the CPU; passive
+# waiting avoids it (read by libgomp when torch loads, so before the import)
+os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
+
 import argparse
 import copy
-import os
 import statistics
 import sys
 import time
@@ -131,12 +136,16 @@ def filled_agent(config: AgentConfig, seed: int = 0) -> RainbowAgent:
     return agent
 
 
-def rate(fn, n: int) -> tuple[float, float]:
-    """(calls per wall-clock second, calls per second of this process's CPU time)."""
-    t0, c0 = time.perf_counter(), time.process_time()
+def rate(fn, n: int) -> tuple[float, float, float]:
+    """Calls per second of wall-clock time, of this process's CPU time and of the calling thread's CPU time.
+
+    The calling thread runs every serial part and its share of each parallel one, so its CPU time per
+    call is what a call takes on an otherwise idle machine, also while other processes share the CPU.
+    """
+    t0, c0, m0 = time.perf_counter(), time.process_time(), time.thread_time()
     for _ in range(n):
         fn()
-    return n / (time.perf_counter() - t0), n / (time.process_time() - c0)
+    return n / (time.perf_counter() - t0), n / (time.process_time() - c0), n / (time.thread_time() - m0)
 
 
 def flops_per_update(agent: RainbowAgent) -> tuple[float, dict[str, float]]:
@@ -149,7 +158,7 @@ def flops_per_update(agent: RainbowAgent) -> tuple[float, dict[str, float]]:
 
 
 def stage_costs(agent: RainbowAgent, steps: int = 200) -> tuple[float, float, float, float]:
-    """(env CPU-s, env wall-s, act CPU-s, act wall-s) per step of the P2 environment (random actions)."""
+    """(env, act) seconds per step of the P2 environment (random actions): main-thread CPU, then wall each."""
     from gwtool.train.envs import make_env
     from gwtool.train.presets import compose_config
 
@@ -158,14 +167,14 @@ def stage_costs(agent: RainbowAgent, steps: int = 200) -> tuple[float, float, fl
     obs, _ = env.reset(seed=0)
     env_cpu = env_wall = act_cpu = act_wall = 0.0
     for _ in range(steps):
-        t0, c0 = time.perf_counter(), time.process_time()
+        t0, c0 = time.perf_counter(), time.thread_time()
         agent.act(obs)
-        t1, c1 = time.perf_counter(), time.process_time()
+        t1, c1 = time.perf_counter(), time.thread_time()
         obs, _, terminated, truncated, _ = env.step(int(rng.integers(3)))
         if terminated or truncated:
             obs, _ = env.reset(seed=int(rng.integers(1 << 31)))
         act_wall, act_cpu = act_wall + t1 - t0, act_cpu + c1 - c0
-        env_wall, env_cpu = env_wall + time.perf_counter() - t1, env_cpu + time.process_time() - c1
+        env_wall, env_cpu = env_wall + time.perf_counter() - t1, env_cpu + time.thread_time() - c1
     env.close()
     return env_cpu / steps, env_wall / steps, act_cpu / steps, act_wall / steps
 
@@ -201,51 +210,52 @@ def main() -> None:
     runners = {**{n: a.update for n, a in agents.items()}, reference: plain.update}
     for fn in runners.values():  # warm-up (allocator, oneDNN primitive caches, compilation)
         rate(fn, 3)
-    rates: dict[str, list[float]] = {n: [] for n in runners}
-    cpu_rates: dict[str, list[float]] = {n: [] for n in runners}
+    rates: dict[str, list[tuple[float, float, float]]] = {n: [] for n in runners}  # (wall, process CPU, main thread)
     for _ in range(args.rounds):
         for name, fn in runners.items():
-            wall, cpu_rate = rate(fn, args.updates)
-            rates[name].append(wall)
-            cpu_rates[name].append(cpu_rate)
-    print("median over rounds; CPU-time rates discount time slices lost to other processes on a shared machine")
-    for name, rs in rates.items():
-        med, per_cpu = statistics.median(rs), statistics.median(cpu_rates[name])
-        print(f"{name:52s} {med:6.2f} updates/s {1000 / med:7.1f} ms/update | {per_cpu:6.2f} per CPU-s "
-              f"(rounds: {', '.join(f'{r:.1f}' for r in rs)})")
-    ups, ref = statistics.median(rates[ours]), statistics.median(rates[reference])
-    ups_cpu = statistics.median(cpu_rates[ours])
-    # the speedup is the median of per-round ratios: each round times both back to back under similar load
-    speedup = statistics.median(o / r for o, r in zip(rates[ours], rates[reference]))
-    cpu_speedup = statistics.median(o / r for o, r in zip(cpu_rates[ours], cpu_rates[reference]))
+            rates[name].append(rate(fn, args.updates))
+    med = {name: [statistics.median(r[i] for r in rs) for i in range(3)] for name, rs in rates.items()}
+    print("updates per second, median over rounds: of wall-clock time | of process CPU time | of main-thread CPU time")
+    print("(the last estimates an idle machine: the main thread runs the serial parts and its share of the parallel ones,\n"
+          " so its CPU time is the critical path when the other threads keep up; an optimistic bound)")
+    for name, (wall, per_cpu, per_main) in med.items():
+        helper = name in agents and agents[name].config.parallel_target
+        # the main thread's CPU time is the critical path only while every thread has a core of its own
+        idle = (f"{per_main:6.2f} idle ({1000 / per_main:6.1f} ms)" if torch.get_num_threads() * (1 + helper) <= cpu.cores
+                else "  n/a (more threads than cores)")
+        print(f"{name:52s} {wall:6.2f} wall | {per_cpu:6.2f} per CPU-s | {idle} "
+              f"(wall rounds: {', '.join(f'{r[0]:.1f}' for r in rates[name])})")
+    # speedups are medians of per-round ratios: each round times all variants back to back under similar load
+    speedup = [statistics.median(o[i] / r[i] for o, r in zip(rates[ours], rates[reference])) for i in range(3)]
+    ups, ups_cpu, ups_idle = med[ours]
 
     sgemm = sgemm_rate()
     nominal = cpu.nominal_peak_gflops()
     peak = max(nominal, sgemm * cpu.cores)
-    reached = flops * ups / 1e9
     print(f"work: {flops / 1e9:.3f} GFLOP per update ({', '.join(f'{k} {v / 1e9:.2f}' for k, v in by_op.items())})")
     print(f"peak: {cpu.cores} cores x {cpu.flop_per_cycle} FLOP/cycle x {cpu.clock_ghz:.2f} GHz = {nominal:.1f} GFLOP/s; "
           f"one thread sustains {sgemm:.1f} GFLOP/CPU-s in a 1024^3 sgemm -> peak taken as {peak:.1f} GFLOP/s")
-    print(f"ours reaches {reached:.1f} GFLOP/s wall ({reached / peak:.1%} of the CPU's peak), "
-          f"{flops * ups_cpu / 1e9:.1f} GFLOP per CPU-s ({flops * ups_cpu / 1e9 / (peak / cpu.cores):.1%} of one core's)")
+    for label, u in (("wall-clock, as measured now", ups), ("idle machine (main-thread rate)", ups_idle)):
+        print(f"ours, {label}: {flops * u / 1e9:.1f} GFLOP/s = {flops * u / 1e9 / peak:.1%} of the CPU's peak")
+    print(f"per CPU-second: {flops * ups_cpu / 1e9:.1f} GFLOP = {flops * ups_cpu / 1e9 / (peak / cpu.cores):.1%} of one core's peak")
     print(f"30 updates/s would need {30 * flops / 1e9:.0f} GFLOP/s ({30 * flops / 1e9 / peak:.0%} of peak)")
-    summary = (f"speedup={speedup:.2f} updates_per_s={ups:.2f} reference_updates_per_s={ref:.2f} "
-               f"cpu_time_speedup={cpu_speedup:.2f} updates_per_cpu_s={ups_cpu:.2f} gflop_per_update={flops / 1e9:.3f} "
-               f"gflops={reached:.1f} peak_share={reached / peak:.3f}")
+    summary = (f"speedup={speedup[0]:.2f} updates_per_s={ups:.2f} reference_updates_per_s={med[reference][0]:.2f} "
+               f"cpu_time_speedup={speedup[1]:.2f} idle_speedup={speedup[2]:.2f} idle_updates_per_s={ups_idle:.2f} "
+               f"gflop_per_update={flops / 1e9:.3f} idle_gflops={flops * ups_idle / 1e9:.1f} "
+               f"idle_peak_share={flops * ups_idle / 1e9 / peak:.3f}")
     if args.stage:
-        env_cpu, env_wall, act_cpu, act_wall = stage_costs(agents[ours])
+        env_main, env_wall, act_main, act_wall = stage_costs(agents[ours])
         n_updates = args.stage_steps // AgentConfig().update_every
         steps = args.fill_steps + args.stage_steps
-        print(f"P2 env step {env_wall * 1e3:.2f} ms wall / {env_cpu * 1e3:.2f} ms CPU; act {act_wall * 1e3:.2f} ms wall / "
-              f"{act_cpu * 1e3:.2f} ms CPU")
+        print(f"P2 env step {env_wall * 1e3:.2f} ms wall / {env_main * 1e3:.2f} ms main-thread CPU; act {act_wall * 1e3:.2f} ms "
+              f"wall / {act_main * 1e3:.2f} ms main-thread CPU")
         for label, e, a, u in (("wall-clock rates as measured now", env_wall, act_wall, 1 / ups),
-                               ("CPU-time rates (an otherwise idle machine)", env_cpu, act_cpu, 1 / ups_cpu)):
+                               ("main-thread rates (an otherwise idle machine)", env_main, act_main, 1 / ups_idle)):
             minutes = (steps * e + args.stage_steps * a + n_updates * u) / 60
             print(f"stage estimate from {label}: {args.fill_steps} fill + {args.stage_steps} steps, {n_updates} updates: "
                   f"env {steps * e / 60:.1f} + act {args.stage_steps * a / 60:.1f} + updates {n_updates * u / 60:.1f} "
                   f"= {minutes:.1f} min")
-        stage_min = (steps * env_cpu + args.stage_steps * act_cpu + n_updates / ups_cpu) / 60
-        summary += f" stage_min_cpu_time={stage_min:.1f}"
+        summary += f" idle_stage_min={(steps * env_main + args.stage_steps * act_main + n_updates / ups_idle) / 60:.1f}"
     print(f"load_average_end={os.getloadavg()[0]:.2f}")
     print(summary)
 
