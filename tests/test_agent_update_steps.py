@@ -66,7 +66,7 @@ def test_fp32_step_is_the_plain_update_to_float_rounding():
             for (name, p), q in zip(fast.online.named_parameters(), plain.online.parameters()):
                 m_fast, m_plain = fast.optimizer.state[p]["exp_avg"], plain.optimizer.state[q]["exp_avg"]
                 assert float((m_fast - m_plain).abs().max()) <= 1e-5 * float(m_plain.abs().max()) + 1e-12, name
-                assert float((p - q).abs().max()) <= 0.05 * lr, name  # Adam's first step is ~lr sign(g)
+                assert float((p - q).detach().abs().max()) <= 0.05 * lr, name  # Adam's first step is ~lr sign(g)
             for p, q in zip(fast.target.parameters(), plain.target.parameters()):
                 torch.testing.assert_close(p, q, atol=1e-7, rtol=1e-6)
     obs = np.random.default_rng(7).integers(0, 255, (5, 4, 84, 84), dtype=np.uint8)
