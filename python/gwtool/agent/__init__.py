@@ -1,6 +1,6 @@
 """Rainbow + DQfD learner: network, prioritised replay, loss and the RainbowAgent API."""
 
-from gwtool.agent.agent import RainbowAgent, bf16_supported, read_checkpoint
+from gwtool.agent.agent import RainbowAgent, bf16_supported, read_checkpoint, resolve_device
 from gwtool.agent.config import AgentConfig
 from gwtool.agent.network import ARCHITECTURE, RainbowNetwork
 from gwtool.agent.replay import PrioritizedReplay, ReplayBatch
@@ -14,4 +14,5 @@ __all__ = [
     "ReplayBatch",
     "bf16_supported",
     "read_checkpoint",
+    "resolve_device",
 ]

@@ -24,6 +24,23 @@ CHECKPOINT_FORMAT = "gwtool-agent"
 CHECKPOINT_VERSION = 1
 
 
+def resolve_device(device: str | torch.device | None = "cpu") -> torch.device:
+    """"auto" -> cuda when torch sees a CUDA device, else cpu; "cuda" without one is a GwtoolError."""
+    name = str(device or "cpu")
+    if name == "auto":
+        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
+    try:
+        dev = torch.device(name)
+    except RuntimeError:
+        raise GwtoolError(f"unknown device {name!r}; choose auto, cpu or cuda") from None
+    if dev.type == "cuda" and not torch.cuda.is_available():
+        raise GwtoolError(f"device {name!r} requested but torch {torch.__version__} sees no CUDA device "
+                          "(a CPU build, or no GPU on this machine); use --device cpu or auto")
+    if dev.type not in ("cpu", "cuda"):
+        raise GwtoolError(f"unsupported device {name!r}; choose auto, cpu or cuda")
+    return dev
+
+
 def bf16_supported() -> bool:
     """Whether this CPU runs bf16 matrix products natively (AVX-512-bf16 / AMX)."""
     try:
@@ -45,26 +62,29 @@ class RainbowAgent:
         obs_shape: tuple[int, int, int] = (4, 84, 84),
         n_actions: int = 3,
         with_replay: bool = True,
+        device: str | torch.device = "cpu",
     ) -> None:
         self.config = config = config or AgentConfig()
+        self.device = resolve_device(device)  # networks and batches live here; the replay stays in host memory
         self.obs_shape = tuple(int(s) for s in obs_shape)
         self.n_actions = int(n_actions)
         if len(self.obs_shape) != 3 or self.obs_shape[1] != self.obs_shape[2]:
             raise GwtoolError(f"observation shape must be (stack, H, H), got {self.obs_shape}")
-        self.bf16 = config.precision == "bf16" and bf16_supported()
+        self.bf16 = config.precision == "bf16" and self.device.type == "cpu" and bf16_supported()
         with torch.random.fork_rng():
             torch.manual_seed(config.seed)
             self.online = RainbowNetwork(
                 self.obs_shape[0], self.obs_shape[1], self.n_actions, config.atoms, config.hidden, config.noisy_std
             )
         self.online.bf16 = self.bf16
+        self.online.to(self.device)
         if config.channels_last:
             self.online.channels_last = True
             self.online.to(memory_format=torch.channels_last)
         self.target = copy.deepcopy(self.online)
         for p in self.target.parameters():
             p.requires_grad_(False)
-        self.generator = torch.Generator().manual_seed(config.seed + 1)
+        self.generator = torch.Generator(self.device).manual_seed(config.seed + 1)
         self.online.reset_noise(self.generator)
         self.target.reset_noise(self.generator)
         self.optimizer = self._make_optimizer()
@@ -76,7 +96,7 @@ class RainbowAgent:
         self._small_pairs = [(o, t) for o, t in pairs if id(o) not in wide_ids]
         self.refresh_shadows()
         self._helper = ThreadPoolExecutor(1, thread_name_prefix="gwtool-target") if config.parallel_target else None
-        self.z = support(config.atoms, config.v_min, config.v_max)
+        self.z = support(config.atoms, config.v_min, config.v_max).to(self.device)
         self.updates = 0
         self.replay = (
             PrioritizedReplay.from_config(config, self.obs_shape[1:], self.obs_shape[0]) if with_replay else None
@@ -111,13 +131,13 @@ class RainbowAgent:
             x = x.unsqueeze(0)
         if tuple(x.shape[1:]) != self.obs_shape:
             raise GwtoolError(f"observation shape {tuple(x.shape[1:])} does not match the agent's {self.obs_shape}")
-        return x
+        return x.to(self.device)
 
     @torch.inference_mode()
     def q_values(self, obs: np.ndarray | torch.Tensor, noisy: bool = False) -> np.ndarray:
         """Expected Q (A,) for one observation or (B, A) for a batch."""
         x = self._obs_tensor(obs)
-        q = expected_q(self.online(x, noisy=noisy), self.z).numpy()
+        q = expected_q(self.online(x, noisy=noisy), self.z).cpu().numpy()
         return q[0] if np.ndim(obs) == 3 else q
 
     def act(self, obs: np.ndarray | torch.Tensor) -> int:
@@ -152,9 +172,9 @@ class RainbowAgent:
             next_obs = self.online.preprocess(batch.all_obs[b:])
         best = expected_q(self.online(next_obs), self.z).argmax(1)
         probs = self._target_probs(next_obs) if target_probs is None else target_probs.result()
-        probs = probs[torch.arange(2 * b), best]
+        probs = probs[torch.arange(2 * b, device=probs.device), best]
         returns = torch.cat([batch.rewards, batch.returns_n])
-        discounts = torch.cat([torch.full((b,), self.config.gamma), batch.discount_n])
+        discounts = torch.cat([torch.full((b,), self.config.gamma, device=self.device), batch.discount_n])
         done = torch.cat([batch.done_1, batch.done_n])
         m = project_hat(probs, returns, discounts, done, self.z)
         return m[:b], m[b:]
@@ -166,6 +186,8 @@ class RainbowAgent:
             if self.replay is None:
                 raise GwtoolError("agent has no replay buffer")
             batch = self.replay.sample(c.batch_size, demo_only=demo_only)
+        if self.device.type != "cpu":
+            batch = batch.to(self.device)
         self.online.reset_noise(self.generator)
         self.target.reset_noise(self.generator)
         # One autocast region for the whole step: the grad forward runs first so autocast's weight cache
@@ -200,7 +222,7 @@ class RainbowAgent:
         else:
             grad_norm = self._fused_step()
         self.updates += 1
-        priorities = terms.priorities.numpy()
+        priorities = terms.priorities.cpu().numpy()
         if self.replay is not None and batch.indices is not None:
             self.replay.update_priorities(batch.indices, priorities)
         out = {
@@ -366,7 +388,10 @@ class RainbowAgent:
             return
         self.optimizer.load_state_dict(state["optimizer"])
         self.updates = int(state["updates"])
-        self.generator.set_state(state["generator"])
+        if state["generator"].numel() == self.generator.get_state().numel():
+            self.generator.set_state(state["generator"])
+        else:  # saved on another device type: that generator's state does not fit; reseed from the update count
+            self.generator.manual_seed(self.config.seed + 1 + self.updates)
         if "replay" in state and self.replay is not None:
             self.replay.load_state_dict(state["replay"])
 
@@ -384,6 +409,7 @@ class RainbowAgent:
         n_actions: int | None = None,
         with_replay: bool = False,
         config_overrides: dict[str, Any] | None = None,
+        device: str | torch.device = "cpu",
     ) -> "RainbowAgent":
         """Rebuild an agent from a checkpoint; a differing obs_shape or n_actions, if given, is a GwtoolError."""
         state = read_checkpoint(path)
@@ -394,7 +420,7 @@ class RainbowAgent:
         if n_actions is not None and int(n_actions) != meta["n_actions"]:
             raise GwtoolError(f"checkpoint has {meta['n_actions']} actions, expected {n_actions}", path)
         config = AgentConfig.from_dict({**state["config"], **(config_overrides or {})}, path)
-        agent = cls(config, saved_shape, meta["n_actions"], with_replay=with_replay)
+        agent = cls(config, saved_shape, meta["n_actions"], with_replay=with_replay, device=device)
         agent.load_state_dict(state, path)
         return agent
 

@@ -15,7 +15,7 @@ annealed linearly from beta0 to 1 over `beta_steps` agent transitions added.
 from __future__ import annotations
 
 from collections import deque
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from typing import Any
 
 import numpy as np
@@ -43,6 +43,14 @@ class ReplayBatch:
     is_demo: torch.Tensor  # (B,) bool
     indices: np.ndarray  # (B,) int64 slot indices (for priority updates)
     all_obs: torch.Tensor  # (3B, S, H, W) uint8: obs, next_obs_1, next_obs_n concatenated
+
+    def to(self, device: torch.device) -> "ReplayBatch":
+        """The batch's tensors on `device` (indices stay a host array for the priority update)."""
+        moved = {f.name: getattr(self, f.name) for f in fields(self)}
+        for name, value in moved.items():
+            if isinstance(value, torch.Tensor):
+                moved[name] = value.to(device, non_blocking=True)
+        return ReplayBatch(**moved)
 
 
 class PrioritizedReplay:

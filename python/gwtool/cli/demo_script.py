@@ -21,9 +21,8 @@ def script(
     from rich.console import Console
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
-    from gwtool.demo.format import episode_paths, load_episode, next_episode_path, save_episode
-    from gwtool.env.env import GuidewireEnv, resolve_targets
-    from gwtool.env.rollout import run_expert_episode
+    from gwtool.demo.script import script_demos
+    from gwtool.env.env import load_phantom, resolve_targets
     from gwtool.errors import GwtoolError
     from gwtool.fileio import check_output_folder
 
@@ -31,37 +30,15 @@ def script(
         raise GwtoolError("--episodes must be at least 1")
     check_output_folder(out)  # before any episode is recorded, so none is lost
     console = Console()
-    env = GuidewireEnv(phantom=phantom, stage=None, targets=targets, device=device, seed=seed)
-    names = resolve_targets(env.phantom, None, targets)
-    existing = episode_paths(out, include_aborted=True) if out.is_dir() else []
-    if existing:
-        first = load_episode(existing[0])
-        if first.phantom_hash and first.phantom_hash != str(env.phantom.hash):
-            raise GwtoolError(f"folder holds demonstrations of another phantom ({first.phantom} {first.phantom_hash})", out)
-    written = {n: 0 for n in names}
-    # Appending to a folder continues the seed sequence, so no episode is repeated.
-    attempts = len(existing)
+    names = resolve_targets(load_phantom(phantom), None, targets)
     with Progress(TextColumn("scripted demonstrations {task.description}"), BarColumn(), MofNCompleteColumn(),
                   TimeElapsedColumn(), console=console) as progress:
-        task = progress.add_task("", total=episodes * len(names))
-        for name in names:
-            progress.update(task, description=name)
-            tries = 0
-            while written[name] < episodes and tries < episodes * max_attempts:
-                tries += 1
-                attempts += 1
-                ep = run_expert_episode(env, name, seed + attempts - 1)
-                if ep.success:
-                    save_episode(next_episode_path(out), ep.to_demo(env))
-                    written[name] += 1
-                    progress.advance(task)
-    total = sum(written.values())
-    console.print(f"wrote {total} episodes to {out}/ in {attempts - len(existing)} attempts: "
-                  + ", ".join(f"{n} {written[n]}/{episodes}" for n in names))
-    short = [n for n in names if written[n] < episodes]
-    if short:
-        raise GwtoolError(f"the scripted expert reached {', '.join(short)} too rarely "
-                          f"({max_attempts} attempts per wanted episode)", out)
+        task = progress.add_task("", total=max(episodes, 0) * len(names))
+        result = script_demos(out, phantom=phantom, targets=targets, episodes=episodes, seed=seed,
+                              max_attempts=max_attempts, device=device,
+                              on_episode=lambda name: progress.update(task, advance=1, description=name))
+    console.print(f"wrote {sum(result.written.values())} episodes to {out}/ in {result.attempts} attempts: "
+                  + ", ".join(f"{n} {k}/{episodes}" for n, k in result.written.items()))
 
 
 def register(app, phantom_app=None, demo_app=None, stats_app=None) -> None:

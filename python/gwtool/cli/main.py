@@ -32,6 +32,7 @@ _COMMAND_MODULES = (
     "gwtool.cli.train",
     "gwtool.cli.stats",
     "gwtool.cli.robot",
+    "gwtool.cli.experiment",
 )
 
 

@@ -34,13 +34,13 @@ def resolve_agent_config(cfg: RunConfig, source: object | None = None):
         raise GwtoolError(f"invalid run config: field 'agent.{loc}': {err['msg']}", source) from None
 
 
-def build_agent(cfg: RunConfig):
-    """A fresh RainbowAgent with replay for the run (observations (4, 84, 84) uint8, 3 actions)."""
+def build_agent(cfg: RunConfig, device: str = "cpu"):
+    """A fresh RainbowAgent with replay for the run (observations (4, 84, 84) uint8, 3 actions) on `device`."""
     from gwtool.agent import RainbowAgent
 
     from gwtool.train.envs import N_ACTIONS, OBS_SHAPE
 
-    return RainbowAgent(resolve_agent_config(cfg), OBS_SHAPE, N_ACTIONS, with_replay=True)
+    return RainbowAgent(resolve_agent_config(cfg), OBS_SHAPE, N_ACTIONS, with_replay=True, device=device)
 
 
 def phantom_identity(phantom: Any, cfg: RunConfig) -> tuple[str, str]:

@@ -86,7 +86,8 @@ class TrainResult:
 class Trainer:
     """One run: environment, agent, run folder, counters; `run()` executes the remaining phases."""
 
-    def __init__(self, cfg: RunConfig, folder: RunFolder, resume: bool = False, progress: bool = True) -> None:
+    def __init__(self, cfg: RunConfig, folder: RunFolder, resume: bool = False, progress: bool = True,
+                 device: str = "cpu") -> None:
         import torch
 
         from gwtool.train.agent_io import build_agent, load_pretrained, phantom_identity
@@ -99,7 +100,7 @@ class Trainer:
         self.phantom = getattr(base, "phantom", None)
         self.phantom_id, self.phantom_hash = phantom_identity(self.phantom, cfg)
         self.zone_of = ZoneLocator(self.phantom)
-        self.agent = build_agent(cfg)
+        self.agent = build_agent(cfg, device)
         self.rng = np.random.default_rng(np.random.SeedSequence([cfg.seed & 0xFFFFFFFF, 7]))
         self.counters = Counters()
         self._stop = False
@@ -376,14 +377,17 @@ class Trainer:
 
 
 def train(cfg: RunConfig | None, out: str | Path, resume: bool = False, episodes: int | None = None,
-          progress: bool = True) -> TrainResult:
-    """Train one run into folder `out` (new, or continued with `resume`; `episodes` may extend a resumed run)."""
+          progress: bool = True, device: str = "cpu") -> TrainResult:
+    """Train one run into folder `out` (new, or continued with `resume`; `episodes` may extend a resumed run).
+
+    `device` places the networks ("cpu", "cuda", "auto"); it is not part of the run's config, so a run
+    started on a GPU resumes on a CPU and back."""
     folder = RunFolder(Path(out))
     if resume:
         cfg = folder.resume_config()
         if episodes is not None and episodes != cfg.episodes:
             cfg = cfg.model_copy(update={"episodes": episodes})
-        trainer = Trainer(cfg, folder, resume=True, progress=progress)
+        trainer = Trainer(cfg, folder, resume=True, progress=progress, device=device)
         atomic_write_text(folder.config, dump_config(cfg))
     else:
         if cfg is None:
@@ -392,7 +396,7 @@ def train(cfg: RunConfig | None, out: str | Path, resume: bool = False, episodes
 
         cfg = cfg.model_copy(update={"agent": resolve_agent_config(cfg).to_dict()})
         folder.check_new()
-        trainer = Trainer(cfg, folder, progress=progress)  # validates env, agent, --init before writing anything
+        trainer = Trainer(cfg, folder, progress=progress, device=device)  # validates env, agent, --init before writing anything
         trainer.cfg = cfg = trainer.resolved_config()
         folder.start_new(cfg)
     return trainer.run()
