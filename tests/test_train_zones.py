@@ -53,3 +53,27 @@ def test_info_zone_wins_and_missing_tip_gives_none(lad2d):
     assert locate({"zone": "distal", "tip_px": lad2d.targets["prox-main"].position_px}) == "distal"
     assert locate({}) is None
     assert ZoneLocator(None)({"tip_px": np.zeros(2)}) is None
+
+
+def test_mixed_fill_policy_region_ends_at_the_transferred_models_targets(lad2d):
+    """M3's fill: P2's policy only where P2 acted (until its episodes ended in the proximal targets' goal
+    discs), WRA beyond, even inside the proximal zone (lad2d: prox-main at 109 px, the zone ends at 144 px)."""
+    from gwtool.train.fill import ZoneMixedActor
+
+    locate = ZoneLocator(lad2d)
+    prox_main = locate.main_distance({"tip_px": lad2d.targets["prox-main"].position_px})
+    assert prox_main == pytest.approx(109.2, abs=1.0) and lad2d.zones["proximal"][1] == pytest.approx(144.0)
+    assert locate.reach_px(["proximal"]) == pytest.approx(prox_main - 6.0)  # the edge of prox-main's goal disc
+    med_main = locate.main_distance({"tip_px": lad2d.targets["med-main"].position_px})
+    assert locate.reach_px(["proximal", "medial"]) == pytest.approx(med_main - 6.0)
+    assert locate.reach_px(["proximal", "medial"]) < lad2d.zones["medial"][1]
+    assert locate.reach_px(["distal"]) > lad2d.zones["distal"][0] and ZoneLocator(None).reach_px(["proximal"]) is None
+
+    actor = ZoneMixedActor(lambda o, i: 0, lambda o, i: 2, ["proximal"], locate, locate.reach_px(["proximal"]))
+    path = np.asarray(lad2d.targets["med-main"].path_px, float)
+    arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(path, axis=0), axis=1))])
+    chosen = {d: actor(None, {"tip_px": path[np.argmin(np.abs(arc - d))]}) for d in (60, 100, 108, 140, 160)}
+    assert chosen == {60: 0, 100: 0, 108: 2, 140: 2, 160: 2}  # 0: policy, 2: WRA
+    assert actor.counts == {"policy": 2, "wra": 3}
+    whole_zone = ZoneMixedActor(lambda o, i: 0, lambda o, i: 2, ["proximal"], locate)  # no reach: the zone decides
+    assert whole_zone(None, {"tip_px": path[np.argmin(np.abs(arc - 140))]}) == 0

@@ -76,6 +76,7 @@ class ZoneLocator:
         from scipy.spatial import cKDTree
 
         self.tol_px = tol_px
+        self._targets = getattr(phantom, "targets", None)
         self._main: tuple[Any, np.ndarray, dict] | None = None
         self._trees: list[tuple[str, Any]] = []
         if phantom is None:
@@ -96,6 +97,24 @@ class ZoneLocator:
         order = sorted(by_zone, key=lambda z: ZONE_ORDER.index(z) if z in ZONE_ORDER else len(ZONE_ORDER))
         self._trees = [(z, cKDTree(np.concatenate(by_zone[z]))) for z in order]
 
+    def main_distance(self, info: dict[str, Any]) -> float | None:
+        """Path distance (px) along the main vessel of the tip's nearest centreline point (a side branch: its
+        origin's); None without a tip position or a centreline graph."""
+        if self._main is None or "tip_px" not in info:
+            return None
+        tree, dist, _ = self._main
+        return float(dist[tree.query(np.asarray(info["tip_px"], float)[:2])[1]])
+
+    def reach_px(self, zones: list[str]) -> float | None:
+        """Where along the main vessel the episodes of a model trained on the targets of `zones` ended: the edge
+        of the farthest target's goal disc (its main distance minus the goal radius); None without a graph or
+        such targets. Beyond it that model has never acted."""
+        if self._main is None or self._targets is None:
+            return None
+        reach = [self.main_distance({"tip_px": t.position_px}) - float(t.goal_radius_px)
+                 for t in self._targets.values() if str(t.zone) in zones]
+        return max(reach) if reach else None
+
     def __call__(self, info: dict[str, Any]) -> str | None:
         if "zone" in info:
             return str(info["zone"])
@@ -105,8 +124,7 @@ class ZoneLocator:
         if self._main is not None:
             from gwtool.phantom.zones import zone_of
 
-            tree, dist, zones = self._main
-            return zone_of(float(dist[tree.query(tip)[1]]), zones)
+            return zone_of(self.main_distance(info), self._main[2])
         if not self._trees:
             return None
         dists = [tree.query(tip)[0] for _, tree in self._trees]

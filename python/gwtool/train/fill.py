@@ -2,7 +2,14 @@
 
 Actions come from weighted random action (WRA, probabilities forward/backward/rotate), from the
 transferred policy (noisy acting, as in training), or mixed by zone: the policy while the tip is in
-one of `policy_zones`, WRA elsewhere (M3: P2's policy in the proximal zone, WRA in the medial zone).
+the part of `policy_zones` the transferred model was trained to navigate, WRA elsewhere (M3: P2's
+policy up to the proximal targets, WRA from there through the medial zone). Table 1's "Prox" segment
+is the navigation area of the proximal experiment, which ends at its targets; a phantom's proximal
+zone may reach beyond them (lad2d: prox-main lies 109 px along the main vessel, the zone ends at
+144 px). P2's episodes ended on entering prox-main's goal disc, so P2 has never acted beyond it: it
+dithers there (measured: 3,000 of 3,000 fill steps by the policy, every episode timed out at 109-112
+px) and the fill would hold no medial transition at all. The region therefore ends at the edge of the
+goal disc of the farthest target of `policy_zones`, when the phantom has a centreline graph.
 """
 
 from __future__ import annotations
@@ -28,14 +35,23 @@ class WeightedRandomAction:
 
 
 class ZoneMixedActor:
-    """The policy inside `policy_zones`, WRA elsewhere; counts how many actions each source chose."""
+    """The policy inside `policy_zones` (up to `reach_px` along the main vessel when given), WRA elsewhere;
+    counts how many actions each source chose."""
 
-    def __init__(self, policy: Actor, wra: Actor, policy_zones: list[str], zone_of: Callable[[dict], str | None]) -> None:
+    def __init__(self, policy: Actor, wra: Actor, policy_zones: list[str], zone_of: Callable[[dict], str | None],
+                 reach_px: float | None = None) -> None:
         self.policy, self.wra, self.zones, self.zone_of = policy, wra, set(policy_zones), zone_of
+        self.reach_px = reach_px
         self.counts = {"policy": 0, "wra": 0}
 
+    def in_policy_region(self, info: dict[str, Any]) -> bool:
+        if self.zone_of(info) not in self.zones:
+            return False
+        distance = getattr(self.zone_of, "main_distance", lambda _: None)(info) if self.reach_px is not None else None
+        return distance is None or distance <= self.reach_px
+
     def __call__(self, obs: np.ndarray, info: dict[str, Any]) -> int:
-        if self.zone_of(info) in self.zones:
+        if self.in_policy_region(info):
             self.counts["policy"] += 1
             return self.policy(obs, info)
         self.counts["wra"] += 1
@@ -52,4 +68,5 @@ def fill_actor(cfg: FillConfig, policy: Actor | None, rng: np.random.Generator,
         raise ValueError(f"fill method {cfg.method!r} needs a policy")
     if cfg.method == "policy":
         return policy
-    return ZoneMixedActor(policy, wra, cfg.policy_zones, zone_of)
+    reach = getattr(zone_of, "reach_px", lambda _: None)(cfg.policy_zones)
+    return ZoneMixedActor(policy, wra, cfg.policy_zones, zone_of, reach)
