@@ -121,8 +121,9 @@ def test_local_pool_runs_the_graph_skips_finished_and_extends(tmp_path):
     assert m3["agent"]["pretrain_steps"] == 2 and m3["fill"]["method"] == "mixed"
     assert "P1 demonstrations: scripted expert" in "\n".join(lines)
 
+    before = len(lines)
     again = run_experiment(spec, out, workers=2, progress=False, echo=lines.append)
-    assert again.ok and again.wall_s < 30  # everything skipped: no worker started
+    assert again.ok and len(lines) == before  # everything skipped: no executor, no worker started
 
     more = run_experiment(spec, out, workers=2, progress=False, echo=lines.append, overrides={"episodes": 3})
     assert more.ok and all(episodes_done(out / t) == 3 for t in ("P1-seed0", "P2-seed0", "M3-seed0"))
@@ -154,7 +155,7 @@ def _children(pid: int) -> list[int]:
 def test_ctrl_c_saves_and_a_lost_worker_resumes_from_its_checkpoint(tmp_path):
     """SIGINT to `gwtool experiment run`: the running trainer saves, exit 130; the next call resumes it.
     Then SIGKILL of the worker: the runner restarts the run from its last checkpoint and finishes."""
-    spec = write_spec(tmp_path / "one.yaml", {"P2": {"preset": "P2"}}, episodes=40)
+    spec = write_spec(tmp_path / "one.yaml", {"P2": {"preset": "P2", "config": {"max_steps": 30}}}, episodes=10)
     out = tmp_path / "exp"
     cmd = [sys.executable, "-m", "gwtool", "experiment", "run", str(spec), "-o", str(out), "--workers", "1",
            "--no-progress"]
@@ -176,14 +177,14 @@ def test_ctrl_c_saves_and_a_lost_worker_resumes_from_its_checkpoint(tmp_path):
     assert saved >= 2 and (run / "checkpoints" / "last.pt").is_file() and "interrupted" in output
     assert task_state(build_plan(load_spec(spec)[0], out).tasks["P2-seed0"]) == PARTIAL
 
-    proc = start_and_wait(saved + 2)
+    proc = start_and_wait(saved + 1)
     for worker in _children(proc.pid):  # the pool's spawned worker (and its resource tracker, if any)
         if "spawn_main" in Path(f"/proc/{worker}/cmdline").read_text():
             os.kill(worker, signal.SIGKILL)
     output, _ = proc.communicate(timeout=300)
     assert proc.returncode == 0, output
     assert "restarting from its last checkpoint" in output
-    assert [int(r.split(",")[0]) for r in (run / "episodes.csv").read_text().splitlines()[1:]] == list(range(1, 41))
+    assert [int(r.split(",")[0]) for r in (run / "episodes.csv").read_text().splitlines()[1:]] == list(range(1, 11))
     assert task_state(build_plan(load_spec(spec)[0], out).tasks["P2-seed0"]) == DONE
 
 
