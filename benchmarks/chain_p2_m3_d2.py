@@ -1,0 +1,104 @@
+"""The paper's best scenario on lad2d: P2, then M3 from it, then D2 from M3 (1,000 episodes each, Table 1's
+settings, one seed), run as an experiment graph (`gwtool experiment run chain_p2_m3_d2`), resumable.
+
+Paper (real robot, three seeds): P2 reaches 95 % success at episode 188, M3 at 212, D2 at 646 with 98 %
+over its last 300 episodes; D1 (no head reset) regresses to 25 %. Running it again with the same --out
+continues where it stopped (finished runs are skipped, interrupted ones resume from their checkpoint).
+Per stage it prints episodes, success, steps and the measured cost per episode (wall seconds per
+episode incl. updates, from episodes.csv) and per environment step; `--analyse` only reads --out.
+
+Last line: p2_ep95=<ep> m3_ep95=<ep> d2_ep95=<ep> d2_last100_success=<rate> wall_min=<minutes of episodes>
+"""
+
+from __future__ import annotations
+
+import argparse
+import platform
+import time
+from pathlib import Path
+
+import numpy as np
+
+STAGES = ("P2", "M3", "D2")
+PAPER = {"P2": 188, "M3": 212, "D2": 646}
+
+
+def _cpu_model() -> str:
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or platform.machine()
+
+
+def analyse(out: Path) -> dict[str, dict]:
+    from gwtool.stats import first_reaching, load_run, moving_success_rate
+
+    res: dict[str, dict] = {}
+    for stage in STAGES:
+        run = out / f"{stage}-seed0"
+        if not (run / "episodes.csv").is_file():
+            res[stage] = {"episodes": 0}
+            continue
+        ep = load_run(run).episodes
+        rate, _ = moving_success_rate(ep.success)
+        wall = float(ep.wall_time_s.sum())
+        res[stage] = {
+            "episodes": len(ep), "ep95": first_reaching(rate, 0.95) if len(ep) >= 100 else None,
+            "success": float(ep.success.mean()), "success_last100": float(ep.success[-100:].mean()),
+            "steps_mean": float(ep.steps.mean()), "wall_s": wall, "s_per_episode": wall / len(ep),
+            "s_per_step": wall / max(1.0, float(ep.steps.sum())),
+        }
+    return res
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--out", type=Path, default=Path("runs/bench-chain-p2-m3-d2"))
+    parser.add_argument("--episodes", type=int, default=None, help="per stage (default: the spec's 1,000)")
+    parser.add_argument("--fill-steps", type=int, default=None, help="tiny checks only (default: Table 1's)")
+    parser.add_argument("--max-steps", type=int, default=None, help="tiny checks only (default: the paper's 500)")
+    parser.add_argument("--device", default="auto", choices=("auto", "cpu", "cuda"))
+    parser.add_argument("--analyse", action="store_true", help="only read the runs in --out")
+    parser.add_argument("--no-progress", action="store_true")
+    args = parser.parse_args()
+
+    print(f"cpu: {_cpu_model()}")
+    t0 = time.perf_counter()
+    if not args.analyse:
+        from gwtool.experiment.runner import run_experiment
+
+        config: dict = {}
+        if args.fill_steps is not None:
+            config["fill"] = {"steps": args.fill_steps}
+        if args.max_steps is not None:
+            config["max_steps"] = args.max_steps
+        result = run_experiment("chain_p2_m3_d2", args.out, workers=1, device=args.device,
+                                overrides={"episodes": args.episodes, "config": config or None},
+                                progress=not args.no_progress)
+        print(result.summary())
+    res = analyse(args.out)
+    for stage in STAGES:
+        r = res[stage]
+        if not r["episodes"]:
+            print(f"{stage}: not started")
+            continue
+        print(f"{stage}: {r['episodes']} episodes, success {r['success']:.1%} (last 100 {r['success_last100']:.1%}), "
+              f"95 % at {r['ep95'] or '-'} (paper {PAPER[stage]}), {r['steps_mean']:.1f} steps/episode, "
+              f"{r['s_per_episode']:.1f} s/episode, {1000 * r['s_per_step']:.0f} ms/step")
+    d2 = res["D2"]
+    wall_min = sum(r.get("wall_s", 0.0) for r in res.values()) / 60
+    print(f"this call: {(time.perf_counter() - t0) / 60:.1f} min")
+
+    def fmt(v):
+        return "-" if v is None else v
+
+    d2_last = f"{d2['success_last100']:.3f}" if d2["episodes"] else "nan"
+    print(f"p2_ep95={fmt(res['P2'].get('ep95'))} m3_ep95={fmt(res['M3'].get('ep95'))} d2_ep95={fmt(d2.get('ep95'))} "
+          f"d2_last100_success={d2_last} wall_min={wall_min:.1f}")
+
+
+if __name__ == "__main__":
+    main()
