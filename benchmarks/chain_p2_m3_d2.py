@@ -13,24 +13,13 @@ Last line: p2_ep95=<ep> m3_ep95=<ep> d2_ep95=<ep> d2_last100_success=<rate> wall
 from __future__ import annotations
 
 import argparse
-import platform
 import time
 from pathlib import Path
 
-import numpy as np
+from learn_proximal import _cpu_model  # benchmarks/ is on sys.path when run as a script
 
 STAGES = ("P2", "M3", "D2")
 PAPER = {"P2": 188, "M3": 212, "D2": 646}
-
-
-def _cpu_model() -> str:
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or platform.machine()
 
 
 def analyse(out: Path) -> dict[str, dict]:

@@ -100,15 +100,6 @@ class ExperimentSpec(BaseModel):
         return {n: s for n, s in self.nodes.items() if s.kind == "train"}
 
 
-def _format(exc: ValidationError) -> str:
-    parts = []
-    for err in exc.errors():
-        loc = ".".join(str(p) for p in err["loc"])
-        msg = err["msg"].removeprefix("Value error, ")
-        parts.append(f"field '{loc}': {msg}" if loc else msg)
-    return "; ".join(parts)
-
-
 def bundled_specs() -> list[str]:
     """Names of the bundled specs (`table1`, ...)."""
     return sorted(p.stem for p in SPECS_DIR.glob("*.yaml"))
@@ -118,7 +109,7 @@ def load_spec(spec: str | Path, overrides: dict[str, Any] | None = None) -> tupl
     """A spec from a bundled name or a YAML file, with top-level `overrides` (e.g. episodes, seeds) applied.
 
     Returns the spec and the folder relative paths in it refer to (None for a bundled spec)."""
-    from gwtool.train.config import merge, read_yaml
+    from gwtool.train.config import _format_errors, merge, read_yaml
 
     path = Path(spec)
     if path.suffix in (".yaml", ".yml") or path.exists():
@@ -132,4 +123,4 @@ def load_spec(spec: str | Path, overrides: dict[str, Any] | None = None) -> tupl
     try:
         return ExperimentSpec.model_validate(data), base
     except ValidationError as exc:
-        raise GwtoolError(f"invalid experiment spec: {_format(exc)}", path) from None
+        raise GwtoolError(f"invalid experiment spec: {_format_errors(exc)}", path) from None
