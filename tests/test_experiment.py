@@ -201,3 +201,47 @@ def test_ray_executor_on_a_local_two_cpu_cluster(tmp_path):
     assert res.ok, (res.states, res.errors)
     d2 = yaml.safe_load((out / "D2-seed0" / "config.yaml").read_text())
     assert d2["reset_head"] and d2["init"].endswith("P2-seed0/model.pt") and episodes_done(out / "D2-seed0") == 2
+
+
+def test_report_on_known_runs_gives_table2_and_the_wilcoxon_test(tmp_path):
+    """Synthetic P1/P2 runs (2 seeds, 600 episodes): milestones, windows and the paired test come out as built."""
+    from gwtool.experiment.report import write_report
+    from gwtool.experiment.runner import write_manifest
+    from gwtool.train.run import episodes_csv_text
+
+    spec = write_spec(tmp_path / "known.yaml", {"P1": {"preset": "P2"}, "P2": {"preset": "P2"}}, episodes=600,
+                      seeds=(0, 1))
+    out = tmp_path / "exp"
+    manifest = write_manifest(build_plan(*load_spec(spec)[:1], out))
+    data = yaml.safe_load(manifest.read_text())
+    data["spec"]["nodes"]["P1"]["preset"] = "P1"  # (planning P1 would need demonstrations; the report does not)
+    manifest.write_text(yaml.safe_dump(data))
+    rng = np.random.default_rng(0)
+    start = {"P1": 150, "P2": 100}  # every episode from here on succeeds
+    mean_steps = {"P1": 80.0, "P2": 65.0}
+    for model in ("P1", "P2"):
+        for seed in (0, 1):
+            run = out / f"{model}-seed{seed}"
+            run.mkdir(parents=True)
+            (run / "config.yaml").write_text(yaml.safe_dump({"model": model, "seed": seed, "stage": "proximal"}))
+            steps = np.round(rng.normal(mean_steps[model], 10.0, 600)).astype(int)
+            rows = [{"episode": i + 1, "target": "prox-main" if i % 2 else "prox-side", "success": i >= start[model],
+                     "steps": int(steps[i]), "operating_time_s": steps[i] * 0.1, "wall_time_s": 1.0,
+                     "total_reward": -0.001 * steps[i], "max_wall_force_n": 0.01,
+                     "terminal_reason": "goal" if i >= start[model] else "max_steps"} for i in range(600)]
+            (run / "episodes.csv").write_text(episodes_csv_text(rows))
+    paths = write_report(out)
+    data = json.loads(paths["json"].read_text())
+    p1, p2 = data["table2"]
+    assert (p2["ep95"], p2["ep99"]) == (195, 199) and (p1["ep95"], p1["ep99"]) == (245, 249)
+    assert p2["ep95_seeds"] == "195 195" and p2["success_last100"] == 1.0
+    mean, sd, n = p2["steps_last500"]
+    assert n == 1000 and mean == pytest.approx(65.0, abs=1.0) and sd == pytest.approx(10.0, abs=1.0)
+    assert p2["time_last500"][0] == pytest.approx(mean / 10, abs=1e-6)
+    assert p2["paper"]["ep95"] == 188 and p1["paper"]["steps_last500"] == [80.1, 41.3]
+    cmp = next(c for c in data["comparisons"] if (c["a"], c["b"]) == ("P1", "P2"))
+    assert cmp["window"] == "last500" and cmp["steps"]["n"] == 1000 and cmp["steps"]["p_value"] < 1e-10
+    assert cmp["steps"]["effect_size"] > 0.5 and cmp["steps"]["significant"]  # P1 needs more steps
+    md = paths["markdown"].read_text()
+    assert "195th (195 195) / 188th" in md and "| proximal | P1 vs P2 | last500 | steps |" in md
+    assert (out / "report" / "figure4_proximal" / "learning_curves.png").stat().st_size > 1000
