@@ -8,12 +8,9 @@ episode repeats and the result does not depend on where an interruption fell.
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable
-
-import numpy as np
 
 from gwtool.errors import GwtoolError
 
@@ -33,21 +30,17 @@ class ScriptResult:
 
 
 def successful_counts(folder: str | Path) -> dict[str, int]:
-    """Successful (non-aborted) episodes per target in a demonstration folder, read from each file's metadata."""
-    from gwtool.demo.format import episode_paths
+    """Successful (non-aborted) episodes per target in a demonstration folder (each file read and validated)."""
+    from gwtool.demo.format import episode_paths, load_episode
 
     counts: dict[str, int] = {}
     folder = Path(folder)
     if not folder.is_dir():
         return counts
     for path in episode_paths(folder):
-        try:
-            with np.load(path, allow_pickle=False) as data:
-                meta = json.loads(str(data["meta"]))
-        except (OSError, ValueError, KeyError) as exc:
-            raise GwtoolError(f"unreadable demonstration file ({type(exc).__name__})", path) from None
-        if meta.get("success") and not meta.get("aborted"):
-            counts[meta["target"]] = counts.get(meta["target"], 0) + 1
+        ep = load_episode(path)
+        if ep.success and not ep.aborted:
+            counts[ep.target] = counts.get(ep.target, 0) + 1
     return counts
 
 

@@ -14,7 +14,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 
 from gwtool.errors import GwtoolError
 from gwtool.experiment import paper
@@ -32,11 +31,10 @@ def load_experiment(folder: str | Path) -> tuple[dict[str, Any], dict[str, list]
     path = folder / MANIFEST
     if not path.is_file():
         raise GwtoolError(f"not an experiment folder (no {MANIFEST}; written by gwtool experiment run)", folder)
-    try:
-        manifest = yaml.safe_load(path.read_text(encoding="utf-8"))
-    except (OSError, yaml.YAMLError) as exc:
-        raise GwtoolError(f"unreadable experiment manifest ({type(exc).__name__})", path) from None
-    if not isinstance(manifest, dict) or manifest.get("format") != "gwtool-experiment":
+    from gwtool import yamlio
+
+    manifest = yamlio.read_mapping(path, "experiment manifest")
+    if manifest.get("format") != "gwtool-experiment":
         raise GwtoolError("not a gwtool experiment manifest", path)
     runs: dict[str, list] = {}
     for tid, t in manifest.get("tasks", {}).items():
@@ -111,7 +109,7 @@ def _comparisons(runs: dict[str, list], models: dict[str, str]) -> list[dict[str
 
 def _demonstrations(manifest: dict[str, Any], runs: dict[str, list]) -> dict[str, str]:
     """Per model with demonstrations: where they came from, how many episodes, and their source field."""
-    from gwtool.demo.format import episode_paths
+    from gwtool.demo.format import episode_paths, load_episode
 
     out = {}
     for node, source in (manifest.get("demonstrations") or {}).items():
@@ -122,9 +120,8 @@ def _demonstrations(manifest: dict[str, Any], runs: dict[str, list]) -> dict[str
         if folder is not None and folder.is_dir():
             kinds: dict[str, int] = {}
             for p in episode_paths(folder):
-                with np.load(p, allow_pickle=False) as data:
-                    meta = json.loads(str(data["meta"]))
-                kinds[meta.get("source", "?")] = kinds.get(meta.get("source", "?"), 0) + 1
+                source = load_episode(p).source or "?"
+                kinds[source] = kinds.get(source, 0) + 1
             text += ": " + ", ".join(f"{n} {k} episodes" for k, n in sorted(kinds.items()))
         out[node] = text
     return out

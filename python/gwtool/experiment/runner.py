@@ -63,8 +63,15 @@ def write_manifest(plan: Plan) -> Path:
     }
     path = plan.out / MANIFEST
     plan.out.mkdir(parents=True, exist_ok=True)
-    atomic_write_text(path, yaml.safe_dump(data, sort_keys=False))
+    atomic_write_text(path, yaml.dump(data, Dumper=_PlainDumper, sort_keys=False))
     return path
+
+
+class _PlainDumper(yaml.SafeDumper):
+    """No anchors/aliases in the manifest (gwtool.yamlio refuses them when reading it back)."""
+
+    def ignore_aliases(self, data: Any) -> bool:
+        return True
 
 
 def resolve_local_device(device: str) -> str:

@@ -109,18 +109,24 @@ def load_spec(spec: str | Path, overrides: dict[str, Any] | None = None) -> tupl
     """A spec from a bundled name or a YAML file, with top-level `overrides` (e.g. episodes, seeds) applied.
 
     Returns the spec and the folder relative paths in it refer to (None for a bundled spec)."""
-    from gwtool.train.config import _format_errors, merge, read_yaml
+    from gwtool import yamlio
+    from gwtool.train.config import merge
 
     path = Path(spec)
     if path.suffix in (".yaml", ".yml") or path.exists():
-        data, base = read_yaml(path), path.resolve().parent
+        base = path.resolve().parent
     elif str(spec) in bundled_specs():
         path, base = SPECS_DIR / f"{spec}.yaml", None
-        data = read_yaml(path)
     else:
         raise GwtoolError(f"no such experiment spec file, and not a bundled spec ({', '.join(bundled_specs())})", spec)
+    if not path.is_file():
+        raise GwtoolError("experiment spec file not found", path)
+    text = yamlio.read_text(path)
+    data = yamlio.parse_yaml(text, path)
+    if not isinstance(data, dict):
+        raise GwtoolError("experiment spec must be a mapping of field: value", path)
     data = merge(data, {k: v for k, v in (overrides or {}).items() if v is not None})
     try:
         return ExperimentSpec.model_validate(data), base
     except ValidationError as exc:
-        raise GwtoolError(f"invalid experiment spec: {_format_errors(exc)}", path) from None
+        raise GwtoolError(f"invalid experiment spec: {yamlio.validation_error(exc, None, text)}", path) from None
