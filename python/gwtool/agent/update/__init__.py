@@ -31,9 +31,11 @@ def bf16_supported() -> bool:
         return False
 
 
-def choose_step(config: AgentConfig) -> str:
-    """The step name `config.update_step` resolves to on this CPU."""
+def choose_step(config: AgentConfig, device_type: str = "cpu") -> str:
+    """The step name `config.update_step` resolves to on this CPU (bf16 is a CPU path: fp32 on a GPU)."""
     name = config.update_step
+    if device_type != "cpu":
+        return "plain" if name == "plain" else "fp32"
     if name == "auto":
         return "bf16" if config.precision == "bf16" and bf16_supported() else "fp32"
     if name == "bf16" and not bf16_supported():
@@ -50,7 +52,7 @@ def make_step(
     z: torch.Tensor,
 ) -> PlainStep:
     """The update step chosen for this config and CPU, bound to the agent's networks and optimiser."""
-    return STEPS[choose_step(config)](online, target, optimizer, config, z)
+    return STEPS[choose_step(config, z.device.type)](online, target, optimizer, config, z)
 
 
 __all__ = ["STEPS", "Bf16Step", "Fp32Step", "PlainStep", "bf16_supported", "choose_step", "make_step"]

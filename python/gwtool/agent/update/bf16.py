@@ -114,7 +114,7 @@ class Bf16Step(Fp32Step):
             with torch.no_grad():
                 best = expected_q(self._forward(self.online, x[b:]), self.z).argmax(1)
                 probs = self._target_probs(x[b:]) if future is None else future.result()
-                target_1, target_n = self.project(batch, probs[torch.arange(2 * b), best])
+                target_1, target_n = self.project(batch, probs[torch.arange(2 * b, device=probs.device), best])
         terms = self.loss(logits, batch, target_1, target_n)
         self.optimizer.zero_grad(set_to_none=True)
         terms.total.backward()

@@ -63,13 +63,13 @@ class PlainStep:
         next_obs = torch.cat([batch.next_obs_1, batch.next_obs_n])
         best = expected_q(self.online(next_obs), self.z).argmax(1)
         probs = torch.softmax(self.target(next_obs), dim=-1)
-        return self.project(batch, probs[torch.arange(len(best)), best])
+        return self.project(batch, probs[torch.arange(len(best), device=best.device), best])
 
     def project(self, batch: ReplayBatch, next_probs: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """Project the evaluated next-state distributions (2B, Z), 1-step rows first, onto the support."""
         b = batch.actions.shape[0]
         returns = torch.cat([batch.rewards, batch.returns_n])
-        discounts = torch.cat([torch.full((b,), self.config.gamma), batch.discount_n])
+        discounts = torch.cat([torch.full((b,), self.config.gamma, device=batch.discount_n.device), batch.discount_n])
         done = torch.cat([batch.done_1, batch.done_n])
         m = project_hat(next_probs, returns, discounts, done, self.z)
         return m[:b], m[b:]
