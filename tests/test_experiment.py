@@ -22,7 +22,7 @@ from gwtool.experiment.spec import load_spec
 
 # Tiny: a 12-step limit, a 24-transition fill, 2 DQfD pre-training updates, a checkpoint every episode.
 TINY = {"max_steps": 12, "checkpoint_every": 1, "fill": {"steps": 24},
-        "agent": {"pretrain_steps": 2, "fused_step": False, "buffer_size": 2000}}
+        "agent": {"pretrain_steps": 2, "buffer_size": 2000}}
 
 
 def write_spec(path: Path, nodes: dict, episodes: int = 2, seeds=(0,), **extra) -> Path:

@@ -23,7 +23,7 @@ from gwtool.train.presets import compose_config  # noqa: E402
 
 pytestmark = pytest.mark.slow
 torch.set_num_threads(1)
-AGENT = {"buffer_size": 2000, "hidden": 32, "batch_size": 8, "precision": "fp32", "fused_step": False}
+AGENT = {"buffer_size": 2000, "hidden": 32, "batch_size": 8, "precision": "fp32"}
 MAX_STEPS = 20
 
 
