@@ -18,6 +18,7 @@ import cv2
 import numpy as np
 
 from gwtool.env.actions import BACKWARD, FORWARD, ROTATE
+from gwtool.polyline import resample_from_start
 
 _TRIAL = -1  # plan marker: choose the rotation by trial when this point of the plan is reached
 
@@ -45,12 +46,9 @@ class _PathGeometry:
 
     def __init__(self, path_px: np.ndarray, dist: np.ndarray) -> None:
         p = np.asarray(path_px, dtype=np.float64).reshape(-1, 2)
-        # Resample to about 1 px so the nearest point is an accurate projection.
-        seg = np.linalg.norm(np.diff(p, axis=0), axis=1)
-        s = np.concatenate([[0.0], np.cumsum(seg)])
-        fine = np.arange(0.0, s[-1] + 1e-9, 1.0) if s[-1] > 0 else np.array([0.0])
-        self.p = np.stack([np.interp(fine, s, p[:, 0]), np.interp(fine, s, p[:, 1])], axis=1)
-        self.s = fine
+        # Resample every 1 px so the nearest point is an accurate projection.
+        self.p = resample_from_start(p, 1.0, include_end=True)
+        self.s = np.arange(len(self.p), dtype=np.float64)
         h, w = dist.shape
         xi = np.clip(np.round(self.p[:, 0]).astype(int), 0, w - 1)
         yi = np.clip(np.round(self.p[:, 1]).astype(int), 0, h - 1)

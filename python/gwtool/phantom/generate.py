@@ -11,7 +11,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.interpolate import splev, splprep
+
+from gwtool.polyline import arc_length, spline_through
 
 
 @dataclass
@@ -53,13 +54,6 @@ class VesselCentreline:
     diameter_mm: np.ndarray
 
 
-def _resample(points: np.ndarray, step: float) -> np.ndarray:
-    seg = np.linalg.norm(np.diff(points, axis=0), axis=1)
-    s = np.concatenate([[0.0], np.cumsum(seg)])
-    si = np.arange(0.0, s[-1], step)
-    return np.column_stack([np.interp(si, s, points[:, 0]), np.interp(si, s, points[:, 1])])
-
-
 def _diameter(spec: VesselSpec, s: np.ndarray) -> np.ndarray:
     d0, d1 = spec.diameter_mm
     d = d0 + (d1 - d0) * np.clip(s / spec.length_mm, 0.0, 1.0)
@@ -88,12 +82,8 @@ def sample_tree(specs: list[VesselSpec], step_mm: float = 0.02) -> dict[str, Ves
     out: dict[str, VesselCentreline] = {}
     for spec in specs:
         if spec.points_mm is not None:
-            ctrl = np.asarray(spec.points_mm, float)
-            tck, _ = splprep([ctrl[:, 0], ctrl[:, 1]], s=0.0, k=min(3, len(ctrl) - 1))
-            dense = np.column_stack(splev(np.linspace(0, 1, 20000), tck))
-            pts = _resample(dense, step_mm)
-            seg = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(pts, axis=0), axis=1))])
-            pts = pts[seg <= spec.length_mm]
+            pts = spline_through(spec.points_mm, step_mm)
+            pts = pts[arc_length(pts) <= spec.length_mm]
         else:
             parent = out[spec.parent]
             i = int(np.searchsorted(parent.s_mm, spec.origin_mm))

@@ -13,6 +13,8 @@ from dataclasses import dataclass
 import networkx as nx
 import numpy as np
 
+from gwtool.polyline import resample_even
+
 
 @dataclass
 class GraphParams:
@@ -139,7 +141,7 @@ def centreline_graph(mask: np.ndarray, radius: np.ndarray | None = None, params:
             # keep the ends on their nodes, blending the smoothing in over a few px
             wgt = np.clip(np.minimum(np.arange(len(poly)), np.arange(len(poly))[::-1]) / (2 * sig), 0, 1)[:, None]
             poly = poly * (1 - wgt) + sm * wgt
-        poly = resample_polyline(poly, 1.0)
+        poly = resample_even(poly, 1.0)
         radii = _sample(radius, poly)
         if len(radii) > 4 and p.smooth_sigma_px > 0:  # the wall noise is pixel-scale, the lumen varies slowly
             radii = gaussian_filter1d(radii, min(p.smooth_sigma_px, len(radii) / 6), mode="nearest")
@@ -151,17 +153,6 @@ def centreline_graph(mask: np.ndarray, radius: np.ndarray | None = None, params:
     for _, _, d in out.edges(data=True):
         d["start"] = mapping[d["start"]]
     return out
-
-
-def resample_polyline(poly: np.ndarray, step: float) -> np.ndarray:
-    """Points every `step` px along `poly` (both ends kept)."""
-    seg = np.linalg.norm(np.diff(poly, axis=0), axis=1)
-    s = np.concatenate([[0.0], np.cumsum(seg)])
-    if s[-1] <= step:
-        return poly[[0, -1]].astype(float) if len(poly) > 1 else poly.astype(float)
-    n = max(2, int(round(s[-1] / step)) + 1)
-    si = np.linspace(0.0, s[-1], n)
-    return np.column_stack([np.interp(si, s, poly[:, 0]), np.interp(si, s, poly[:, 1])])
 
 
 def split_at(g: nx.Graph, xy: np.ndarray) -> int:

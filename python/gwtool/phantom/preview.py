@@ -6,6 +6,8 @@ import io
 
 import numpy as np
 
+from gwtool.polyline import arc_length
+
 ZONE_COLOURS = {"proximal": "#1f77b4", "medial": "#2ca02c", "distal": "#9467bd"}
 
 
@@ -41,7 +43,7 @@ def render_preview(ph, image: np.ndarray | None = None, dpi: int = 100) -> bytes
         from gwtool.phantom.build import main_polyline
 
         m = main_polyline(ph)
-        s = np.concatenate([[0], np.cumsum(np.linalg.norm(np.diff(m, axis=0), axis=1))])
+        s = arc_length(m)
         sel = (s >= lo) & (s <= hi)
         ax.plot(m[sel, 0], m[sel, 1], color=ZONE_COLOURS[z], lw=4, alpha=0.35, solid_capstyle="butt")
     for name, t in ph.targets.items():

@@ -12,9 +12,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.interpolate import splev, splprep
 
 from gwtool.phantom.camera import Camera
+from gwtool.polyline import arc_length, spline_through
 
 
 @dataclass
@@ -55,15 +55,6 @@ TARGETS = {"prox-main": ("RCA", 30.0), "prox-side": ("conus", 14.0), "med-main":
 ZONES_RCA_ARC = (40.0, 86.0)  # proximal|medial, medial|distal on the RCA, in control-point mm (x scale)
 
 
-def _spline(ctrl: np.ndarray, step: float) -> np.ndarray:
-    tck, _ = splprep(ctrl.T, s=0.0, k=min(3, len(ctrl) - 1))
-    dense = np.column_stack(splev(np.linspace(0, 1, 20000), tck))
-    seg = np.linalg.norm(np.diff(dense, axis=0), axis=1)
-    s = np.concatenate([[0.0], np.cumsum(seg)])
-    si = np.arange(0.0, s[-1], step)
-    return np.column_stack([np.interp(si, s, dense[:, k]) for k in range(3)])
-
-
 def rca3d_tubes(p: Rca3dParams | None = None) -> dict[str, Tube3D]:
     """Sample the tree; branches start on their parent's centreline and leave along their control points."""
     p = p or Rca3dParams()
@@ -73,7 +64,7 @@ def rca3d_tubes(p: Rca3dParams | None = None) -> dict[str, Tube3D]:
         if parent is not None:
             par = out[parent]
             ctrl = ctrl + par.points_mm[int(np.argmin(np.abs(par.s_mm - origin * p.scale)))]
-        pts = _spline(ctrl, p.step_mm)
+        pts = spline_through(ctrl, p.step_mm)
         s = np.arange(len(pts)) * p.step_mm
         base = (d0 + (d1 - d0) * s / s[-1]) / 2
         wave = 1.0 + p.wave_amplitude * np.sin(2 * np.pi * s / p.wave_period_mm)
@@ -99,7 +90,7 @@ def zones_px(tubes: dict[str, Tube3D], cam: Camera, p: Rca3dParams | None = None
     """Zone boundaries as projected path length along the RCA (what the image-space pipeline measures)."""
     p = p or Rca3dParams()
     rca = tubes["RCA"]
-    s_px = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(cam.project(rca.points_mm), axis=0), axis=1))])
+    s_px = arc_length(cam.project(rca.points_mm))
     a, b = (float(np.interp(z * p.scale, rca.s_mm, s_px)) for z in ZONES_RCA_ARC)
     return {"proximal": (0.0, a), "medial": (a, b), "distal": (b, float(s_px[-1]) * 2)}
 

@@ -19,6 +19,7 @@ from scipy.spatial import cKDTree
 from gwtool.errors import GwtoolError
 from gwtool.phantom.vessels import Vessel, vessel_polyline
 from gwtool.phantom.zones import ZONE_PREFIX, ZONES, zone_of
+from gwtool.polyline import arc_length, points_at
 
 
 @dataclass
@@ -67,15 +68,11 @@ def main_distance(t: nx.DiGraph, vessels: list[Vessel], edge: tuple[int, int], i
     """Path distance along the main vessel of the point's attachment (its own, or its vessel's origin)."""
     vid = t.edges[edge]["vessel"]
     if vid == 0:
-        return t.nodes[edge[0]]["dist_px"] + _arc(t.edges[edge]["polyline"])[index]
+        return t.nodes[edge[0]]["dist_px"] + arc_length(t.edges[edge]["polyline"])[index]
     v = vessels[vid]
     while v.parent not in (None, 0):
         v = vessels[v.parent]
     return t.nodes[v.origin]["dist_px"]
-
-
-def _arc(poly: np.ndarray) -> np.ndarray:
-    return np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(poly, axis=0), axis=1))])
 
 
 def path_to(t: nx.DiGraph, entry: int, edge: tuple[int, int], index: int
@@ -96,7 +93,7 @@ def path_to(t: nx.DiGraph, entry: int, edge: tuple[int, int], index: int
 
 def place_subgoals(path: np.ndarray, bif_s: list[float], spacing: float, goal_radius: float) -> np.ndarray:
     """Subgoals at the bifurcations (arc positions `bif_s`) and every `spacing` px between them."""
-    s = _arc(path)
+    s = arc_length(path)
     total = s[-1]
     anchors = sorted({0.0, *[b for b in bif_s if 0.0 < b < total - goal_radius]})
     pos = list(anchors[1:])
@@ -106,7 +103,7 @@ def place_subgoals(path: np.ndarray, bif_s: list[float], spacing: float, goal_ra
             pos.append(a + k * spacing)
             k += 1
     pos = sorted(p for p in pos if p < total - goal_radius)
-    return np.column_stack([np.interp(pos, s, path[:, 0]), np.interp(pos, s, path[:, 1])]).reshape(-1, 2)
+    return points_at(path, pos, s).reshape(-1, 2)
 
 
 def place_terminals(t: nx.DiGraph, path: np.ndarray, path_radii: np.ndarray, off_path: list[tuple[int, int]],
@@ -139,7 +136,7 @@ def make_target(t: nx.DiGraph, vessels: list[Vessel], entry: int, name: str, pos
     terminals = place_terminals(t, path, radii, off, p.terminal_radius_px)
     zone = zone_of(main_distance(t, vessels, edge, index), zones)
     return Target(name=name, position_px=path[-1].copy(), zone=zone, vessel=int(t.edges[edge]["vessel"]),
-                  path_px=path, path_length_px=float(_arc(path)[-1]), subgoals_px=subgoals,
+                  path_px=path, path_length_px=float(arc_length(path)[-1]), subgoals_px=subgoals,
                   terminals_px=terminals, goal_radius_px=p.goal_radius_px,
                   subgoal_radius_px=p.subgoal_radius_px, terminal_radius_px=p.terminal_radius_px,
                   edge=edge, index=index)
@@ -148,19 +145,19 @@ def make_target(t: nx.DiGraph, vessels: list[Vessel], entry: int, name: str, pos
 def default_target_positions(t: nx.DiGraph, vessels: list[Vessel], zones) -> dict[str, np.ndarray]:
     """`<zone>-main` at 80 % of each zone along the main vessel; `<zone>-side` 40 % into the zone's largest side vessel."""
     main = vessel_polyline(t, vessels[0])
-    s = _arc(main)
+    s = arc_length(main)
     out = {}
     for z in ZONES:
         lo, hi = zones[z]
         at = lo + 0.8 * (hi - lo)
-        out[f"{ZONE_PREFIX[z]}-main"] = np.array([np.interp(at, s, main[:, 0]), np.interp(at, s, main[:, 1])])
+        out[f"{ZONE_PREFIX[z]}-main"] = points_at(main, [at], s)[0]
         sides = [v for v in vessels[1:] if v.parent == 0 and lo <= t.nodes[v.origin]["dist_px"] < hi]
         if sides:
             v = max(sides, key=lambda v: v.length_px * v.mean_radius_px)
             poly = vessel_polyline(t, v)
-            sv = _arc(poly)
+            sv = arc_length(poly)
             at = max(0.4 * sv[-1], min(3.0 * t.nodes[v.origin]["radius"], 0.9 * sv[-1]))
-            out[f"{ZONE_PREFIX[z]}-side"] = np.array([np.interp(at, sv, poly[:, 0]), np.interp(at, sv, poly[:, 1])])
+            out[f"{ZONE_PREFIX[z]}-side"] = points_at(poly, [at], sv)[0]
     return out
 
 

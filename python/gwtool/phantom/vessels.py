@@ -15,6 +15,7 @@ import networkx as nx
 import numpy as np
 
 from gwtool.errors import GwtoolError
+from gwtool.polyline import arc_length
 
 
 @dataclass
@@ -32,9 +33,7 @@ class Vessel:
 def direction_along(poly: np.ndarray, reach: float, from_end: bool = False) -> np.ndarray:
     """Unit direction over the first (or last) `reach` px of a polyline, pointing along it."""
     pts = poly[::-1] if from_end else poly
-    seg = np.linalg.norm(np.diff(pts, axis=0), axis=1)
-    s = np.concatenate([[0.0], np.cumsum(seg)])
-    i = int(min(np.searchsorted(s, reach), len(pts) - 1))
+    i = int(min(np.searchsorted(arc_length(pts), reach), len(pts) - 1))
     d = pts[i] - pts[0]
     if from_end:
         d = -d
