@@ -160,10 +160,10 @@ def test_missing_run_and_bad_config(tmp_path):
         load_run(tmp_path / "empty")
     folder = write_run(tmp_path / "r", [1])
     (folder / "config.yaml").write_text("model: [unclosed\n")
-    with pytest.raises(GwtoolError, match="unreadable run config"):
+    with pytest.raises(GwtoolError, match="config.yaml: malformed YAML at line 2"):
         load_run(folder)
     (folder / "config.yaml").write_text("- a list\n")
-    with pytest.raises(GwtoolError, match="not a mapping"):
+    with pytest.raises(GwtoolError, match="run config is not a mapping"):
         load_run(folder)
 
 

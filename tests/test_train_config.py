@@ -94,7 +94,7 @@ def test_malformed_config_names_file_and_field(tmp_path, text, message):
 
 
 def test_missing_config_file(tmp_path):
-    with pytest.raises(GwtoolError, match="config file not found"):
+    with pytest.raises(GwtoolError, match="config not found"):
         load_config(tmp_path / "none.yaml")
 
 

@@ -16,8 +16,7 @@ from gwtool.errors import GwtoolError
 from gwtool.phantom import schema as S
 from gwtool.phantom.targets import Target
 from gwtool.phantom.vessels import Vessel
-
-_Loader = getattr(yaml, "CSafeLoader", yaml.SafeLoader)  # libyaml: phantom.yaml holds ~10^4 numbers
+from gwtool.userfile import parse_yaml_mapping, validation_message
 
 HEADER = ("# gwtool phantom, format version 1 (documented in gwtool/phantom/schema.py).\n"
           "# Edit name, mm_per_px, depth_mm, entry_px, catheter, params, zones, target names/positions\n"
@@ -70,20 +69,11 @@ def dump_yaml(doc: S.PhantomDoc) -> str:
 
 def parse_doc(text: str, path: object) -> S.PhantomDoc:
     """Validate phantom.yaml text; errors name the file and the first bad field on one line."""
-    try:
-        data = yaml.load(text, Loader=_Loader)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f" at line {mark.line + 1}" if mark is not None else ""
-        raise GwtoolError(f"not valid YAML{where}: {getattr(exc, 'problem', exc)}", path) from None
-    if not isinstance(data, dict):
-        raise GwtoolError("phantom.yaml must be a mapping of fields", path)
+    data = parse_yaml_mapping(text, path, "phantom.yaml")
     try:
         return S.PhantomDoc.model_validate(data)
     except ValidationError as exc:
-        err = exc.errors()[0]
-        loc = ".".join(str(x) for x in err["loc"]) or "(top)"
-        raise GwtoolError(f"invalid field {loc}: {err['msg']} ({exc.error_count()} error(s))", path) from None
+        raise GwtoolError(f"invalid phantom.yaml: {validation_message(exc)}", path) from None
 
 
 def _read_mask(path: Path) -> np.ndarray:

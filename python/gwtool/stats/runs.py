@@ -15,6 +15,7 @@ from typing import Any
 import numpy as np
 
 from gwtool.errors import GwtoolError
+from gwtool.userfile import read_yaml_mapping
 from gwtool.train.run import EPISODE_COLUMNS  # the run-folder format is the writer's
 
 _NUMERIC = ("steps", "operating_time_s", "wall_time_s", "total_reward", "max_wall_force_n")
@@ -138,20 +139,6 @@ def load_episodes(path: str | Path) -> EpisodeTable:
     )
 
 
-def _load_config(path: Path) -> dict[str, Any]:
-    import yaml
-
-    try:
-        data = yaml.safe_load(path.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, yaml.YAMLError) as exc:
-        raise GwtoolError(f"unreadable run config ({type(exc).__name__})", path) from exc
-    if data is None:
-        return {}
-    if not isinstance(data, dict):
-        raise GwtoolError("run config is not a mapping", path)
-    return data
-
-
 def _model_name(config: dict[str, Any], run_name: str) -> str:
     """Config `model` (or `name`/`experiment`) unless unset or the default "custom"; else the run name
     without a seed suffix (`P2-seed1` -> `P2`)."""
@@ -183,7 +170,7 @@ def load_run(path: str | Path) -> Run:
     else:
         raise GwtoolError("run folder or episodes file not found", path)
     cfg_path = folder / "config.yaml"
-    config = _load_config(cfg_path) if cfg_path.is_file() else {}
+    config = read_yaml_mapping(cfg_path, "run config") if cfg_path.is_file() else {}
     name = folder.name if path.is_dir() or csv.name == "episodes.csv" else csv.stem
     return Run(path=path, name=name, model=_model_name(config, name), seed=_seed(config), config=config, episodes=load_episodes(csv))
 

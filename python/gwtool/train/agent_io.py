@@ -8,6 +8,7 @@ from typing import Any
 
 from gwtool.errors import GwtoolError
 from gwtool.train.config import RunConfig
+from gwtool.userfile import validation_message
 
 MODEL_FORMAT = "gwtool-model"
 
@@ -29,9 +30,7 @@ def resolve_agent_config(cfg: RunConfig, source: object | None = None):
     try:
         return TypeAdapter(AgentConfig).validate_python({**planned, **cfg.agent})
     except ValidationError as exc:
-        err = exc.errors()[0]
-        loc = ".".join(str(p) for p in err["loc"])
-        raise GwtoolError(f"invalid run config: field 'agent.{loc}': {err['msg']}", source) from None
+        raise GwtoolError(f"invalid run config: {validation_message(exc, 'agent')}", source) from None
 
 
 def build_agent(cfg: RunConfig):

@@ -14,6 +14,7 @@ from typing import Any, Literal
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from gwtool.errors import GwtoolError
+from gwtool.userfile import read_yaml_mapping, validation_message
 
 Stage = Literal["proximal", "medial", "distal"]
 FillMethod = Literal["wra", "policy", "mixed"]
@@ -92,45 +93,17 @@ class RunConfig(BaseModel):
         return self.model_dump(mode="json")
 
 
-def _format_errors(exc: ValidationError) -> str:
-    parts = []
-    for err in exc.errors():
-        loc = ".".join(str(p) for p in err["loc"])
-        msg = err["msg"].removeprefix("Value error, ")
-        parts.append(f"field '{loc}': {msg}" if loc else msg)
-    return "; ".join(parts)
-
-
 def validate_config(data: dict[str, Any], source: object | None = None) -> RunConfig:
     """Validate a dict into a RunConfig; errors name `source` and every offending field."""
     try:
         return RunConfig.model_validate(data)
     except ValidationError as exc:
-        raise GwtoolError(f"invalid run config: {_format_errors(exc)}", source) from None
+        raise GwtoolError(f"invalid run config: {validation_message(exc)}", source) from None
 
 
 def read_yaml(path: str | Path) -> dict[str, Any]:
-    """Read a YAML mapping; an unreadable or malformed file raises GwtoolError naming it."""
-    import yaml
-
-    path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise GwtoolError("config file not found", path) from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise GwtoolError(f"unreadable config file ({type(exc).__name__})", path) from None
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f" at line {mark.line + 1}" if mark is not None else ""
-        raise GwtoolError(f"malformed YAML{where}", path) from None
-    if data is None:
-        return {}
-    if not isinstance(data, dict):
-        raise GwtoolError("config is not a mapping of field: value", path)
-    return data
+    """Read a run config YAML mapping; an unreadable or malformed file raises GwtoolError naming it."""
+    return read_yaml_mapping(path, "config")
 
 
 def load_config(path: str | Path) -> RunConfig:
