@@ -14,7 +14,7 @@ from scipy.stats import wilcoxon
 from typer.testing import CliRunner
 
 from gwtool.cli.main import app
-from gwtool.stats.runs import EPISODE_COLUMNS
+from gwtool.runs import EPISODE_COLUMNS
 from conftest import subprocess_env
 
 REPO = Path(__file__).resolve().parents[1]

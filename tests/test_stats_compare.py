@@ -11,7 +11,7 @@ from scipy.stats import wilcoxon
 
 from gwtool.errors import GwtoolError
 from gwtool.stats.compare import compare_runs, paired_values, paired_wilcoxon, rank_biserial
-from gwtool.stats.runs import EPISODE_COLUMNS, load_run
+from gwtool.runs import EPISODE_COLUMNS, load_run
 
 
 def write_run(folder: Path, steps, times=None) -> Path:

@@ -10,7 +10,7 @@ import pytest
 from gwtool.errors import GwtoolError
 from gwtool.stats.motion import (DISPLACEMENT_BINS, WAIT_BINS, commands_before_move, displacement_bin,
                                  motion_stats, visible_displacements)
-from gwtool.stats.trajectories import Trajectory, list_trajectories, load_trajectory
+from gwtool.runs import Trajectory, list_trajectories, load_trajectory
 
 
 def path_from_steps(steps_px, angle=0.3) -> np.ndarray:
@@ -103,7 +103,7 @@ def test_zones_from_the_phantom_when_the_file_has_none(tmp_path):
     pytest.importorskip("gwtool.phantom")
     from gwtool.phantom import Phantom
     from gwtool.stats.motion import motion_by_model
-    from gwtool.stats.runs import EPISODE_COLUMNS, load_run
+    from gwtool.runs import EPISODE_COLUMNS, load_run
 
     try:
         ph = Phantom.load("lad2d")

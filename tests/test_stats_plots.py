@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import sys
-import types
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
@@ -13,8 +11,8 @@ import pytest
 from gwtool.stats.motion import motion_stats
 from gwtool.stats.plots import (moving_average, phase_episodes, plot_learning_curves, plot_motion,
                                 plot_success_by_target, plot_trajectories)
-from gwtool.stats.runs import EPISODE_COLUMNS, load_run, load_runs
-from gwtool.stats.trajectories import load_trajectory
+from gwtool.runs import EPISODE_COLUMNS, load_run, load_runs
+from gwtool.runs import load_trajectory
 
 SVG_NS = "{http://www.w3.org/2000/svg}"
 
@@ -99,13 +97,8 @@ def test_trajectories_on_plain_background_without_phantom(tmp_path):
     assert not list(ET.parse(paths[1]).getroot().iter(f"{SVG_NS}image"))
 
 
-def test_trajectories_over_the_phantom_mask(tmp_path, monkeypatch):
-    mask = np.zeros((90, 120), bool)
-    mask[30:50, :] = True
-    fake = types.ModuleType("gwtool.phantom")
-    fake.Phantom = types.SimpleNamespace(load=lambda name: types.SimpleNamespace(mask=mask, targets={}))
-    monkeypatch.setitem(sys.modules, "gwtool.phantom", fake)
-    run = load_run(write_run(tmp_path / "r", 100, "P2", 0, phantom="toy", n_traj=6))
+def test_trajectories_over_the_phantom_mask(tmp_path):
+    run = load_run(write_run(tmp_path / "r", 100, "P2", 0, phantom="lad2d", n_traj=6))
     paths, note = plot_trajectories(run, tmp_path / "out")
     assert note == ""
     assert len(list(ET.parse(paths[1]).getroot().iter(f"{SVG_NS}image"))) == 3  # the mask under each phase

@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 
 from gwtool.errors import GwtoolError
-from gwtool.stats.runs import EPISODE_COLUMNS, group_runs, load_episodes, load_run, load_runs
+from gwtool.runs import EPISODE_COLUMNS, load_episodes, load_run, load_runs
+from gwtool.stats import group_runs
 from gwtool.stats.success import first_reaching, moving_success_rate
 from gwtool.stats.summary import mean_sd, ordinal, summarise, to_csv, to_markdown
 

@@ -12,7 +12,7 @@ torch.set_num_threads(1)
 from typer.testing import CliRunner  # noqa: E402
 
 from gwtool.cli.main import app  # noqa: E402
-from gwtool.stats.runs import load_runs  # noqa: E402
+from gwtool.runs import load_runs  # noqa: E402
 from gwtool.stats.summary import summarise  # noqa: E402
 
 TOY = {"env_id": "gwtool.agent.toy:ToyGoalSideEnv", "episodes": 8, "max_steps": 20, "fill": {"steps": 60},

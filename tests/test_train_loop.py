@@ -15,9 +15,9 @@ import torch
 
 from gwtool.agent.toy import ToyGoalSideEnv
 from gwtool.errors import GwtoolError
-from gwtool.train.loop import Trainer, train
+from gwtool.train.loop import Trainer, resume_config, train
 from gwtool.train.presets import compose_config
-from gwtool.train.run import EPISODE_COLUMNS, RunFolder
+from gwtool.runs import EPISODE_COLUMNS, RunFolder
 from conftest import subprocess_env
 
 torch.set_num_threads(1)
@@ -81,7 +81,7 @@ def test_tiny_run_end_to_end(tmp_path):
     cfg = tiny()
     trainer = Trainer(cfg.model_copy(update={"agent": {**SMALL_AGENT, "seed": 0}}), RunFolder(tmp_path / "r"),
                       progress=False)
-    RunFolder(tmp_path / "r").start_new(cfg)
+    RunFolder(tmp_path / "r").write_config(cfg.to_dict())
     result = trainer.run()
     c = result.counters
     assert not result.interrupted and c.phase == "done" and c.episode == 8
@@ -145,7 +145,7 @@ def test_p1_demonstrations_pretraining_and_fill(tmp_path):
     assert (cfg.model, cfg.fill.method) == ("P1", "wra")
     folder = RunFolder(tmp_path / "p1")
     trainer = Trainer(cfg.model_copy(update={"agent": {**SMALL_AGENT, "seed": 0}}), folder, progress=False)
-    folder.start_new(cfg)
+    folder.write_config(cfg.to_dict())
     c = trainer.run().counters
     replay = trainer.agent.replay
     # demo slots present and permanent: every demonstration transition is still flagged and sampleable
@@ -196,7 +196,7 @@ def test_mixed_fill_by_zone(tmp_path):
     ZoneToy.zones_seen = []
     folder = RunFolder(tmp_path / "m3")
     trainer = Trainer(cfg, folder, progress=False)
-    folder.start_new(cfg)
+    folder.write_config(cfg.to_dict())
     c = trainer.run().counters
     fill_zones = ZoneToy.zones_seen[:80]
     assert c.fill_steps == 80 and c.fill_policy_steps + c.fill_wra_steps == 80
@@ -217,7 +217,7 @@ def test_ctrl_c_then_resume_continues_with_identical_counters(tmp_path):
     assert len(rows(out / "episodes.csv")) == first.counters.episode
     InterruptingToy.at = 10**9
     folder = RunFolder(out)
-    resumed = Trainer(folder.resume_config(), folder, resume=True, progress=False)
+    resumed = Trainer(resume_config(folder), folder, resume=True, progress=False)
     assert asdict(resumed.counters) == asdict(first.counters)
     assert resumed.agent.updates == first.counters.updates
     assert resumed.agent.replay.agent_steps == 60 + first.counters.train_steps
@@ -388,7 +388,7 @@ def test_policy_fill_and_transfer_with_head_reset(tmp_path):
     trainer = Trainer(cfg, RunFolder(tmp_path / "m2"), progress=False)
     online = trainer.agent.online.state_dict()
     assert all(torch.equal(online[k], source[k]) for k in source)  # transfer: identical networks
-    RunFolder(tmp_path / "m2").start_new(cfg)
+    RunFolder(tmp_path / "m2").write_config(cfg.to_dict())
     c = trainer.run().counters
     assert (c.fill_policy_steps, c.fill_wra_steps) == (60, 0)
 

@@ -61,7 +61,7 @@ def summary(
 ) -> None:
     """Table 2: success-rate milestones, steps / operating time / reward over first 100, last 100, last 500."""
     from gwtool.fileio import atomic_write_text
-    from gwtool.stats.runs import load_runs
+    from gwtool.runs import load_runs
     from gwtool.stats.summary import display_table, summarise, to_csv, to_markdown
 
     rows = summarise(load_runs(runs), window=window)
@@ -86,7 +86,7 @@ def compare(
 ) -> None:
     """Paired Wilcoxon signed-rank test of A against B (d = A - B), significant at p < 0.001."""
     from gwtool.stats.compare import compare_runs
-    from gwtool.stats.runs import load_run
+    from gwtool.runs import load_run
 
     runs_a = [load_run(p) for p in [run_a, *also_a]]
     runs_b = [load_run(p) for p in [run_b, *also_b]]
@@ -113,7 +113,7 @@ def plot(
     from rich.progress import track
 
     from gwtool.stats.plots import plot_learning_curves, plot_success_by_target, plot_trajectories
-    from gwtool.stats.runs import load_runs
+    from gwtool.runs import load_runs
 
     loaded = load_runs(runs)
     out = _out_dir(out)
@@ -137,7 +137,7 @@ def motion(
     from gwtool.fileio import atomic_write_text
     from gwtool.stats.motion import DISPLACEMENT_BINS, WAIT_BINS, motion_by_model
     from gwtool.stats.plots import plot_motion
-    from gwtool.stats.runs import load_runs
+    from gwtool.runs import load_runs
 
     stats = motion_by_model(load_runs(runs), deadband, progress=not as_json)
     rows = [r for m, s in stats.items() for r in s.rows(m)]

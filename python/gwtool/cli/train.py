@@ -78,9 +78,10 @@ def register(app: typer.Typer, phantom_app: typer.Typer | None = None, demo_app:
                 raise GwtoolError("--resume needs --out RUN (the run folder to continue)")
             if config is not None:
                 raise GwtoolError("--config does not apply to --resume: the run keeps its own config.yaml")
-            from gwtool.train.run import RunFolder
+            from gwtool.runs import RunFolder
+            from gwtool.train.loop import resume_config
 
-            check_resume_options(RunFolder(out).resume_config().to_dict(), {**options, "preset": preset})
+            check_resume_options(resume_config(RunFolder(out)).to_dict(), {**options, "preset": preset})
             result = train(None, out, resume=True, episodes=episodes, progress=progress)
         else:
             yaml_data = read_yaml(config) if config else None

@@ -2,7 +2,8 @@
 
 from gwtool.stats.compare import WilcoxonResult, compare_runs, paired_wilcoxon, rank_biserial
 from gwtool.stats.motion import MotionStats, motion_stats, visible_displacements
-from gwtool.stats.runs import EpisodeTable, Run, group_runs, load_episodes, load_run, load_runs
+from gwtool.runs import EpisodeTable, Run, load_episodes, load_run, load_runs
+from gwtool.stats.groups import group_runs
 from gwtool.stats.success import first_reaching, moving_success_rate
 from gwtool.stats.summary import summarise, to_csv, to_markdown
 

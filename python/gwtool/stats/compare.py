@@ -26,7 +26,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from gwtool.errors import GwtoolError
-from gwtool.stats.runs import Run
+from gwtool.runs import Run
 from gwtool.stats.windows import window_slice
 
 METRICS = {"steps": "steps", "time": "operating_time_s", "reward": "total_reward"}

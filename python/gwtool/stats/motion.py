@@ -20,14 +20,15 @@ from typing import Any, Callable
 import numpy as np
 
 from gwtool.errors import GwtoolError
-from gwtool.stats.runs import Run, group_runs, run_phantom
-from gwtool.stats.trajectories import COMMANDS, Trajectory, list_trajectories, load_trajectory
+from gwtool.runs import Run, Trajectory, list_trajectories, load_trajectory, run_phantom
+from gwtool.stats.groups import group_runs
 
 DISPLACEMENT_BINS = ("0", "1-2", "3-5", "6-10", ">10")
 _DISPLACEMENT_EDGES = np.array([0.5, 2.5, 5.5, 10.5])  # on the rounded pixel distance
 WAIT_BINS = ("1", "2", "3", "4", "5", "6-10", ">10")
 _WAIT_EDGES = np.array([1.5, 2.5, 3.5, 4.5, 5.5, 10.5])
 ALL_ZONES = "all"
+COMMANDS = ("F", "B", "R")  # action index -> command letter (paper Figure 6c)
 
 
 def visible_displacements(tip_px: np.ndarray, deadband: float = 0.0) -> np.ndarray:

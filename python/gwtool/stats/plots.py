@@ -15,10 +15,10 @@ from pathlib import Path
 import numpy as np
 
 from gwtool.fileio import atomic_write_bytes
-from gwtool.stats.motion import DISPLACEMENT_BINS, WAIT_BINS, ALL_ZONES, MotionStats
-from gwtool.stats.runs import Run, group_runs, run_phantom
+from gwtool.runs import Run, Trajectory, list_trajectories, load_trajectory, run_phantom
+from gwtool.stats.groups import group_runs
+from gwtool.stats.motion import ALL_ZONES, COMMANDS, DISPLACEMENT_BINS, WAIT_BINS, MotionStats
 from gwtool.stats.success import DEFAULT_WINDOW, moving_success_rate, seed_mean_rate
-from gwtool.stats.trajectories import COMMANDS, Trajectory, list_trajectories, load_trajectory
 
 PHASES = ("early", "middle", "late")
 

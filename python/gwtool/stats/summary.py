@@ -18,7 +18,8 @@ from typing import Any
 import numpy as np
 
 from gwtool.errors import GwtoolError
-from gwtool.stats.runs import Run, group_runs
+from gwtool.runs import Run
+from gwtool.stats.groups import group_runs
 from gwtool.stats.success import DEFAULT_WINDOW, first_reaching, seed_mean_rate
 from gwtool.stats.tables import to_csv  # noqa: F401  (re-exported: summary rows as CSV)
 from gwtool.stats.windows import window_slice

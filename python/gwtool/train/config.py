@@ -14,6 +14,7 @@ from typing import Any, Literal
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from gwtool.errors import GwtoolError
+from gwtool.runs.folder import config_text
 from gwtool.userfile import read_yaml_mapping, validation_message
 
 Stage = Literal["proximal", "medial", "distal"]
@@ -113,9 +114,7 @@ def load_config(path: str | Path) -> RunConfig:
 
 def dump_config(cfg: RunConfig) -> str:
     """The YAML text of a config (what RUN/config.yaml holds)."""
-    import yaml
-
-    return yaml.safe_dump(cfg.to_dict(), sort_keys=False)
+    return config_text(cfg.to_dict())
 
 
 def merge(base: dict[str, Any], override: dict[str, Any]) -> dict[str, Any]:

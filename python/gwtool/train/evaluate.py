@@ -14,7 +14,8 @@ from gwtool.fileio import atomic_write_text
 from gwtool.train.config import RunConfig
 from gwtool.train.envs import ZoneLocator, episode_seed, make_env
 from gwtool.train.progress import RunProgress
-from gwtool.train.run import EpisodeLog, EpisodeRecorder
+from gwtool.runs import EpisodeLog
+from gwtool.train.run import EpisodeRecorder
 
 
 @dataclass

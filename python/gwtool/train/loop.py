@@ -30,12 +30,12 @@ from typing import Any, Callable
 import numpy as np
 
 from gwtool.errors import GwtoolError
-from gwtool.train.config import RunConfig, dump_config
+from gwtool.train.config import RunConfig, validate_config
 from gwtool.train.envs import ZoneLocator, episode_seed, make_env
 from gwtool.train.fill import ZoneMixedActor, fill_actor
 from gwtool.train.progress import RunProgress
-from gwtool.train.run import EpisodeLog, EpisodeRecorder, RunFolder
-from gwtool.fileio import atomic_write_text
+from gwtool.train.run import EpisodeRecorder
+from gwtool.runs import EpisodeLog, RunFolder
 
 CHECKPOINT_FORMAT = "gwtool-train-state"
 CHECKPOINT_VERSION = 1
@@ -380,11 +380,11 @@ def train(cfg: RunConfig | None, out: str | Path, resume: bool = False, episodes
     """Train one run into folder `out` (new, or continued with `resume`; `episodes` may extend a resumed run)."""
     folder = RunFolder(Path(out))
     if resume:
-        cfg = folder.resume_config()
+        cfg = resume_config(folder)
         if episodes is not None and episodes != cfg.episodes:
             cfg = cfg.model_copy(update={"episodes": episodes})
         trainer = Trainer(cfg, folder, resume=True, progress=progress)
-        atomic_write_text(folder.config, dump_config(cfg))
+        folder.write_config(cfg.to_dict())
     else:
         if cfg is None:
             raise GwtoolError("train() needs a config for a new run")
@@ -394,8 +394,15 @@ def train(cfg: RunConfig | None, out: str | Path, resume: bool = False, episodes
         folder.check_new()
         trainer = Trainer(cfg, folder, progress=progress)  # validates env, agent, --init before writing anything
         trainer.cfg = cfg = trainer.resolved_config()
-        folder.start_new(cfg)
+        folder.check_new()
+        folder.write_config(cfg.to_dict())
     return trainer.run()
+
+
+def resume_config(folder: RunFolder) -> RunConfig:
+    """The config of a run to resume; a missing run, config or checkpoint raises GwtoolError."""
+    folder.check_resumable()
+    return validate_config(folder.read_config(), folder.config)
 
 
 def _install_sigint(handler: Callable) -> Any:

@@ -1,4 +1,4 @@
-"""Tip trajectories saved by training/evaluation: `RUN/trajectories/episode_NNNNN.npz`.
+"""Tip trajectories of episodes: `RUN/trajectories/episode_NNNNN.npz`, written by train/eval, read by stats.
 
 Each file holds tip_px (T+1, 2) float (x, y) phantom pixels after reset and after each command,
 actions (T,) int (0 forward, 1 backward, 2 rotate), target (str) and optionally zone ((T+1,) str,
@@ -7,6 +7,7 @@ the zone of the tip at each recorded position). NNNNN is the `episode` value of 
 
 from __future__ import annotations
 
+import io
 import re
 import zipfile
 from dataclasses import dataclass
@@ -15,24 +16,42 @@ from pathlib import Path
 import numpy as np
 
 from gwtool.errors import GwtoolError
+from gwtool.fileio import atomic_write_bytes
 
-COMMANDS = ("F", "B", "R")  # action index -> command letter (paper Figure 6c)
 _NAME = re.compile(r"^episode_(\d+)\.npz$")
 
 
 @dataclass
 class Trajectory:
-    """One episode's tip path and the commands between its points."""
+    """One episode's tip path and the commands between its points (episode and path: where it was read)."""
 
-    episode: int
+    episode: int | None
     tip_px: np.ndarray
     actions: np.ndarray
     target: str
     zone: np.ndarray | None
-    path: Path
+    path: Path | None = None
 
     def __len__(self) -> int:
         return len(self.actions)
+
+
+def trajectory_path(folder: str | Path, episode: int) -> Path:
+    """trajectories/episode_NNNNN.npz of episode `episode`."""
+    return Path(folder) / f"episode_{episode:05d}.npz"
+
+
+def write_trajectory(folder: str | Path, episode: int, traj: Trajectory) -> Path:
+    """Write one trajectory file atomically; `zone` is stored only when known."""
+    buf = io.BytesIO()
+    arrays = {"tip_px": np.asarray(traj.tip_px, np.float32).reshape(-1, 2),
+              "actions": np.asarray(traj.actions, np.int64), "target": np.array(str(traj.target))}
+    if traj.zone is not None:
+        arrays["zone"] = np.array(traj.zone, dtype=str)
+    np.savez_compressed(buf, **arrays)
+    path = trajectory_path(folder, episode)
+    atomic_write_bytes(path, buf.getvalue())
+    return path
 
 
 def load_trajectory(path: str | Path) -> Trajectory:
