@@ -22,34 +22,7 @@ from gwtool.env.config import EnvConfig
 from gwtool.env.render import FocusRenderer, OverviewRenderer
 from gwtool.env.task import MAX_STEPS, SIM_ERROR, TaskSpec, TaskTracker
 from gwtool.errors import GwtoolError
-
-
-_PHANTOMS: dict[tuple, Any] = {}
-
-
-def load_phantom(phantom):
-    """A Phantom from a bundled name, a folder, or an already loaded Phantom.
-
-    Loads are cached per process by folder and file times (loading builds the centreline graph and
-    takes seconds; vector envs and tests build many environments on the same phantom).
-    """
-    if hasattr(phantom, "mask") and hasattr(phantom, "targets"):
-        return phantom
-    from gwtool.phantom import Phantom
-    from gwtool.phantom.bundled import resolve
-
-    folder = resolve(str(phantom) if isinstance(phantom, Path) else phantom)
-    try:
-        stamp = tuple((f.name, f.stat().st_mtime_ns, f.stat().st_size) for f in sorted(Path(folder).iterdir()) if f.is_file())
-    except OSError:
-        stamp = None
-    key = (str(Path(folder).resolve()), stamp)
-    if stamp is None or key not in _PHANTOMS:
-        ph = Phantom.load(str(phantom) if isinstance(phantom, Path) else phantom)
-        if stamp is None:
-            return ph
-        _PHANTOMS[key] = ph
-    return _PHANTOMS[key]
+from gwtool.phantom.cache import load_cached
 
 
 def resolve_targets(ph, stage: str | None, targets: str | Sequence[str] | None) -> list[str]:
@@ -122,7 +95,7 @@ class GuidewireEnv(gym.Env):
             raise GwtoolError(f"unknown render_mode {render_mode!r} (supported: rgb_array)")
         self.config = cfg
         self.render_mode = render_mode
-        self.phantom = ph = load_phantom(phantom)
+        self.phantom = ph = load_cached(phantom)
         # 3D phantoms (a tube tree): the wire moves in 3D and is seen through the phantom's camera.
         self.is_3d = bool(getattr(ph, "is_3d", False))
         self._camera = ph.camera if self.is_3d else None

@@ -14,9 +14,11 @@ from pathlib import Path
 
 import networkx as nx
 import numpy as np
+from scipy.spatial import cKDTree
 
 from gwtool.phantom import schema as S
-from gwtool.phantom.targets import Target
+from gwtool.phantom.targets import Target, main_distance
+from gwtool.phantom.zones import zone_of as zone_at_distance
 
 
 @dataclass
@@ -43,6 +45,7 @@ class Phantom:
     warnings: list[str] = field(default_factory=list)  # what the user should check (ignored structures, loops)
     notes: list[str] = field(default_factory=list)  # what was decided for them (entry found, scale assumed)
     _distance: object = field(default=None, repr=False)
+    _zone_index: tuple | None = field(default=None, repr=False)
 
     # ----- 3D -----------------------------------------------------------------------------
     @property
@@ -96,6 +99,26 @@ class Phantom:
         if self._distance is None:
             self._distance = CentrelineDistance(self.graph)
         return self._distance.distance(point_px, tg.edge, tg.index)
+
+    def zone_of(self, point_px) -> str | np.ndarray:
+        """Zone (proximal/medial/distal) of a point (2,) -> str, or of points (n, 2) -> (n,) str.
+
+        The paper's zones are intervals of path length along the main vessel (Figure 2a): the nearest
+        centreline point's distance along the main vessel decides, a side branch counting at its origin.
+        """
+        if self._zone_index is None:
+            points, dist = [], []
+            for u, v, data in self.graph.edges(data=True):
+                poly = np.asarray(data["polyline"], float)
+                points.append(poly)
+                dist += [main_distance(self.graph, self.vessels, (u, v), i) for i in range(len(poly))]
+            self._zone_index = (cKDTree(np.concatenate(points)), np.asarray(dist))
+        tree, dist = self._zone_index
+        p = np.asarray(point_px, float)
+        along = dist[tree.query(p[..., :2])[1]]
+        if p.ndim == 1:
+            return zone_at_distance(float(along), self.zones)
+        return np.array([zone_at_distance(float(d), self.zones) for d in along], dtype=str)
 
     @property
     def name(self) -> str:

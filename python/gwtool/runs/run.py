@@ -14,7 +14,7 @@ from pathlib import Path
 from typing import Any
 
 from gwtool.errors import GwtoolError
-from gwtool.phantom import Phantom
+from gwtool.phantom.cache import load_cached
 from gwtool.runs.episodes import EpisodeTable, load_episodes
 from gwtool.runs.folder import RunFolder
 
@@ -106,6 +106,6 @@ def run_phantom(run: Run) -> tuple[Any | None, str]:
     if not run.phantom:
         return None, "config names no phantom"
     try:
-        return Phantom.load(run.phantom), ""
+        return load_cached(run.phantom), ""
     except Exception as exc:  # noqa: BLE001 - any failure means "no phantom", reported to the user
         return None, f"phantom {run.phantom!r} not available ({type(exc).__name__}: {exc})"

@@ -15,7 +15,7 @@ commands still waiting at an episode's end are counted as `censored`.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any, Callable
+from typing import Callable
 
 import numpy as np
 
@@ -126,17 +126,6 @@ def motion_stats(trajectories: list[Trajectory], deadband: float = 0.0) -> Motio
     return stats
 
 
-def phantom_zone_locator(phantom: Any) -> Callable[[np.ndarray], np.ndarray] | None:
-    """Tip positions (k, 2) px -> zone names, from the phantom's target paths (gwtool.train.envs.ZoneLocator)."""
-    try:
-        from gwtool.train.envs import ZoneLocator
-
-        locate = ZoneLocator(phantom)
-    except Exception:  # noqa: BLE001 - without a locator the zones are pooled ("all")
-        return None
-    return lambda points: np.array([locate({"tip_px": p}) or "" for p in np.asarray(points, float)], dtype=str)
-
-
 def motion_by_model(runs: list[Run], deadband: float = 0.0, progress: bool = True) -> dict[str, MotionStats]:
     """Figure 6c/d counts per model, pooling the trajectory files of its runs (seeds)."""
     from rich.progress import track
@@ -151,7 +140,7 @@ def motion_by_model(runs: list[Run], deadband: float = 0.0, progress: bool = Tru
             if not files:
                 raise GwtoolError("no trajectories/episode_NNNNN.npz files", run.trajectories_dir)
             phantom, _ = run_phantom(run)
-            zone_of = phantom_zone_locator(phantom) if phantom is not None else None
+            zone_of = phantom.zone_of if phantom is not None else None
             jobs += [(f, zone_of) for f in files]
         stats = out[model] = MotionStats(deadband=float(deadband))
         for f, zone_of in track(jobs, description=f"{model}: trajectories", disable=not progress):

@@ -7,14 +7,13 @@ a resumed run needs no stored environment RNG.
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, Callable
 
 import numpy as np
 
 from gwtool.errors import GwtoolError
 from gwtool.train.config import RunConfig
 
-ZONE_ORDER = ("proximal", "medial", "distal")
 OBS_SHAPE = (4, 84, 84)
 N_ACTIONS = 3
 _PHASES = {"fill": 1, "train": 2, "eval": 3}
@@ -62,66 +61,15 @@ def check_spaces(env: Any, name: str) -> None:
         raise GwtoolError(f"environment {name!r} has observations {obs} and actions {act}; need uint8 {OBS_SHAPE}, Discrete(3)")
 
 
-class ZoneLocator:
-    """Zone (proximal/medial/distal) of the tip, for the mixed fill of Table 1 (M3, D1, D2) and trajectories.
+def tip_zone(phantom: Any | None) -> Callable[[dict[str, Any]], str | None]:
+    """info -> the tip's zone, for the mixed fill of Table 1 (M3, D1, D2) and trajectories: info["zone"]
+    when the environment reports it, else the phantom's zone of info["tip_px"], else None."""
 
-    Uses info["zone"] when the environment reports it. Otherwise the phantom's own definition (paper,
-    Figure 2a; gwtool.phantom.targets.main_distance): the nearest centreline point, its path distance along
-    the main vessel (a side branch counts at its origin), and the zone interval holding that distance.
-    Phantoms without a centreline graph fall back to the nearest target path: the most proximal zone whose
-    target paths pass within `tol_px` of the closest one.
-    """
-
-    def __init__(self, phantom: Any | None = None, tol_px: float = 2.0) -> None:
-        from scipy.spatial import cKDTree
-
-        self.tol_px = tol_px
-        self._main: tuple[Any, np.ndarray, dict] | None = None
-        self._trees: list[tuple[str, Any]] = []
-        if phantom is None:
-            return
-        if all(hasattr(phantom, k) for k in ("graph", "vessels", "zones")) and phantom.graph.number_of_edges():
-            from gwtool.phantom.targets import main_distance
-
-            points, dist = [], []
-            for u, v, data in phantom.graph.edges(data=True):
-                poly = np.asarray(data["polyline"], float)
-                points.append(poly)
-                dist.append([main_distance(phantom.graph, phantom.vessels, (u, v), i) for i in range(len(poly))])
-            self._main = (cKDTree(np.concatenate(points)), np.concatenate(dist), dict(phantom.zones))
-            return
-        by_zone: dict[str, list[np.ndarray]] = {}
-        for target in phantom.targets.values():
-            by_zone.setdefault(str(target.zone), []).append(_densify(np.asarray(target.path_px, float)))
-        order = sorted(by_zone, key=lambda z: ZONE_ORDER.index(z) if z in ZONE_ORDER else len(ZONE_ORDER))
-        self._trees = [(z, cKDTree(np.concatenate(by_zone[z]))) for z in order]
-
-    def __call__(self, info: dict[str, Any]) -> str | None:
+    def zone(info: dict[str, Any]) -> str | None:
         if "zone" in info:
             return str(info["zone"])
-        if "tip_px" not in info:
+        if phantom is None or "tip_px" not in info:
             return None
-        tip = np.asarray(info["tip_px"], float)[:2]
-        if self._main is not None:
-            from gwtool.phantom.zones import zone_of
+        return phantom.zone_of(info["tip_px"])
 
-            tree, dist, zones = self._main
-            return zone_of(float(dist[tree.query(tip)[1]]), zones)
-        if not self._trees:
-            return None
-        dists = [tree.query(tip)[0] for _, tree in self._trees]
-        best = min(dists)
-        for (zone, _), d in zip(self._trees, dists):
-            if d <= best + self.tol_px:
-                return zone
-        return None
-
-
-def _densify(path: np.ndarray, step_px: float = 1.0) -> np.ndarray:
-    """Resample a polyline so consecutive points are at most `step_px` apart."""
-    if len(path) < 2:
-        return path
-    seg = np.linalg.norm(np.diff(path, axis=0), axis=1)
-    s = np.concatenate([[0.0], np.cumsum(seg)])
-    t = np.linspace(0.0, s[-1], max(2, int(np.ceil(s[-1] / step_px)) + 1))
-    return np.stack([np.interp(t, s, path[:, 0]), np.interp(t, s, path[:, 1])], axis=1)
+    return zone

@@ -12,7 +12,7 @@ import numpy as np
 
 from gwtool.fileio import atomic_write_text
 from gwtool.train.config import RunConfig
-from gwtool.train.envs import ZoneLocator, episode_seed, make_env
+from gwtool.train.envs import episode_seed, make_env, tip_zone
 from gwtool.train.progress import RunProgress
 from gwtool.runs import EpisodeLog
 from gwtool.train.run import EpisodeRecorder
@@ -67,7 +67,7 @@ def evaluate(model: str | Path, out: str | Path, phantom: str = "lad2d", stage: 
     environment = make_env(cfg)
     ph_id, ph_hash = phantom_identity(getattr(environment.unwrapped, "phantom", None), cfg)
     agent, meta = load_model(model, ph_id, ph_hash)
-    zone_of = ZoneLocator(getattr(environment.unwrapped, "phantom", None))
+    zone_of = tip_zone(getattr(environment.unwrapped, "phantom", None))
     out = Path(out)
     log = EpisodeLog(out / "episodes.csv")
     rows = []

@@ -31,7 +31,7 @@ import numpy as np
 
 from gwtool.errors import GwtoolError
 from gwtool.train.config import RunConfig, validate_config
-from gwtool.train.envs import ZoneLocator, episode_seed, make_env
+from gwtool.train.envs import episode_seed, make_env, tip_zone
 from gwtool.train.fill import ZoneMixedActor, fill_actor
 from gwtool.train.progress import RunProgress
 from gwtool.train.run import EpisodeRecorder
@@ -98,7 +98,7 @@ class Trainer:
         base = self.env.unwrapped
         self.phantom = getattr(base, "phantom", None)
         self.phantom_id, self.phantom_hash = phantom_identity(self.phantom, cfg)
-        self.zone_of = ZoneLocator(self.phantom)
+        self.zone_of = tip_zone(self.phantom)
         self.agent = build_agent(cfg)
         self.rng = np.random.default_rng(np.random.SeedSequence([cfg.seed & 0xFFFFFFFF, 7]))
         self.counters = Counters()

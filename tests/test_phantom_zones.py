@@ -1,11 +1,11 @@
-"""Tip zones for the mixed fill (Table 1, M3/D1/D2), against the bundled lad2d phantom's zone intervals."""
+"""Phantom.zone_of (the mixed fill of Table 1, M3/D1/D2, and stats per zone) against lad2d's zone intervals."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from gwtool.train.envs import ZoneLocator
+from gwtool.train.envs import tip_zone
 
 
 @pytest.fixture(scope="module")
@@ -16,14 +16,14 @@ def lad2d():
 
 
 def test_targets_lie_in_their_own_zone(lad2d):
-    locate = ZoneLocator(lad2d)
     for name, target in lad2d.targets.items():
-        assert locate({"tip_px": target.position_px}) == target.zone, name
+        assert lad2d.zone_of(target.position_px) == target.zone, name
+    positions = np.stack([t.position_px for t in lad2d.targets.values()])
+    assert lad2d.zone_of(positions).tolist() == [t.zone for t in lad2d.targets.values()]  # (n, 2) at once
 
 
 def test_main_vessel_split_at_the_zone_boundaries(lad2d):
     """Points on the main vessel change zone exactly where their path distance crosses the intervals."""
-    locate = ZoneLocator(lad2d)
     g = lad2d.graph
     checked = 0
     for u, v, data in g.edges(data=True):
@@ -36,20 +36,21 @@ def test_main_vessel_split_at_the_zone_boundaries(lad2d):
             lo, hi = lad2d.zones[expected]
             if min(d - lo, hi - d) < 2.0:  # a pixel from a boundary either side is fine
                 continue
-            assert locate({"tip_px": p}) == expected
+            assert lad2d.zone_of(p) == expected
             checked += 1
     assert checked > 50
 
 
 def test_side_branch_takes_the_zone_of_its_origin(lad2d):
-    locate = ZoneLocator(lad2d)
     side = lad2d.targets["prox-side"]
     # every point of the prox-side branch beyond the main vessel is proximal, however far it goes
-    assert {locate({"tip_px": p}) for p in side.path_px[-len(side.path_px) // 3:]} == {"proximal"}
+    assert set(lad2d.zone_of(side.path_px[-len(side.path_px) // 3:]).tolist()) == {"proximal"}
 
 
-def test_info_zone_wins_and_missing_tip_gives_none(lad2d):
-    locate = ZoneLocator(lad2d)
-    assert locate({"zone": "distal", "tip_px": lad2d.targets["prox-main"].position_px}) == "distal"
-    assert locate({}) is None
-    assert ZoneLocator(None)({"tip_px": np.zeros(2)}) is None
+def test_tip_zone_info_zone_wins_and_missing_tip_gives_none(lad2d):
+    """The training loop's zone of an env info: the env's own info["zone"] first, else the phantom's."""
+    zone = tip_zone(lad2d)
+    assert zone({"zone": "distal", "tip_px": lad2d.targets["prox-main"].position_px}) == "distal"
+    assert zone({"tip_px": lad2d.targets["med-main"].position_px}) == "medial"
+    assert zone({}) is None
+    assert tip_zone(None)({"tip_px": np.zeros(2)}) is None
