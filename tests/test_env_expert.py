@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from gwtool.env import GuidewireEnv
-from gwtool.env.rollout import run_expert_episode
+from gwtool.env.expert import run_expert_episode
 
 FULL = os.environ.get("GWTOOL_FULL") == "1"
 EPISODES = 20 if FULL else 3

@@ -143,6 +143,7 @@ def test_bare_csv_and_episode_sorting(tmp_path):
     (lambda t: t.replace("\n1,main,", "\n0,main,"), "episode 0 appears more than once"),
     (lambda t: t.splitlines()[0] + "\n", "episodes table has no rows"),
     (lambda t: "", "unreadable episodes table"),
+    (lambda t: t + "9,main,1\n", "unreadable episodes table (row 5 has 3 fields, the header 9)"),
 ])
 def test_bad_tables_name_the_file_and_problem(tmp_path, mutate, message):
     folder = write_run(tmp_path / "r", [1, 1, 1])

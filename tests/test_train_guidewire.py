@@ -117,12 +117,12 @@ def test_p1_with_scripted_demonstrations(tmp_path):
     pre-training on them alone, then the WRA fill and training."""
     from gwtool.demo.format import save_episode
     from gwtool.env import GuidewireEnv
-    from gwtool.env.rollout import run_expert_episode
+    from gwtool.env.expert import run_expert_episode
 
     env = GuidewireEnv(phantom="lad2d", stage="proximal", seed=0)
     n_demo = 0
     for k, target in enumerate(("prox-main", "prox-side")):
-        demo = run_expert_episode(env, target, seed=k).to_demo(env)
+        demo = run_expert_episode(env, target, seed=k).to_demo(env.phantom, "script", "scripted-expert")
         save_episode(tmp_path / "demos" / f"episode_{k + 1:05d}.npz", demo)
         n_demo += demo.steps
     cfg = compose_config("P1", {"agent": {**AGENT, "pretrain_steps": 10}}, demos=str(tmp_path / "demos"),

@@ -23,7 +23,7 @@ def script(
 
     from gwtool.demo.format import episode_paths, load_episode, next_episode_path, save_episode
     from gwtool.env.env import GuidewireEnv, resolve_targets
-    from gwtool.env.rollout import run_expert_episode
+    from gwtool.env.expert import run_expert_episode
     from gwtool.errors import GwtoolError
 
     if episodes < 1:
@@ -50,7 +50,7 @@ def script(
                 attempts += 1
                 ep = run_expert_episode(env, name, seed + attempts - 1)
                 if ep.success:
-                    save_episode(next_episode_path(out), ep.to_demo(env))
+                    save_episode(next_episode_path(out), ep.to_demo(env.phantom, "script", "scripted-expert"))
                     written[name] += 1
                     progress.advance(task)
     total = sum(written.values())

@@ -24,31 +24,33 @@ def navigate(
     from rich.table import Table
 
     from gwtool.env.env import GuidewireEnv, resolve_targets
-    from gwtool.env.rollout import path_picture, run_expert_episode
+    from gwtool.env.expert import run_expert_episode
+    from gwtool.env.render import path_picture
     from gwtool.fileio import atomic_write_bytes, atomic_write_text
 
     console = Console()
     env = GuidewireEnv(phantom=phantom, stage=None, targets=target, device=device, seed=seed)
     names = resolve_targets(env.phantom, None, target)
-    episodes = []
+    episodes, wires = [], []
     with Progress(TextColumn("navigating {task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
                   console=console) as progress:
         task = progress.add_task("", total=len(names))
         for k, name in enumerate(names):
             progress.update(task, description=name)
             episodes.append(run_expert_episode(env, name, seed + k))
+            wires.append(env.wire_px())
             progress.advance(task)
     rows = [
         {
             "target": ep.target, "success": ep.success, "steps": ep.steps, "terminal_reason": ep.info.get("terminal_reason", ""),
-            "operating_time_s": round(ep.operating_time_s, 3), "wall_time_s": round(ep.wall_time_s, 3),
+            "operating_time_s": round(ep.operating_time_s, 3), "wall_time_s": round(ep.env_wall_time_s, 3),
             "total_reward": round(ep.total_reward, 4), "max_wall_force_n": float(ep.max_wall_force),
             "final_tip_px": [round(float(v), 2) for v in ep.tip_px[-1]],
             "path_distance_px": round(float(ep.info.get("path_distance_px", float("nan"))), 2), "seed": ep.seed,
         }
         for ep in episodes
     ]
-    img = path_picture(env, episodes)
+    img = path_picture(env, episodes, wires)
     ok, png = cv2.imencode(".png", cv2.cvtColor(img, cv2.COLOR_RGB2BGR))
     atomic_write_bytes(out / "path.png", png.tobytes())
     summary = {"phantom": str(env.phantom.id), "phantom_hash": str(env.phantom.hash), "seed": seed,

@@ -13,12 +13,14 @@ from __future__ import annotations
 import dataclasses
 from collections import deque
 from dataclasses import dataclass
+from typing import Any
 
 import cv2
 import numpy as np
 
 from gwtool.env.actions import BACKWARD, FORWARD, ROTATE
 from gwtool.polyline import resample_from_start
+from gwtool.rollout import EpisodeRecord, rollout
 
 _TRIAL = -1  # plan marker: choose the rotation by trial when this point of the plan is reached
 
@@ -229,3 +231,9 @@ class ScriptedExpert:
         self._plan.extend(actions[1:])
         self._forward_progress.clear()
         return actions[0]
+
+
+def run_expert_episode(env: Any, target: str, seed: int) -> EpisodeRecord:
+    """Reset a GuidewireEnv on `target` with `seed` and let the scripted expert act until the episode ends
+    (frames kept: the record becomes a demonstration with `to_demo`)."""
+    return rollout(env, lambda obs, info: env.expert_action(), seed=seed, options={"target": target}, keep_frames=True)

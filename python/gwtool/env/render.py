@@ -1,4 +1,5 @@
-"""Drawing the state: the focus-window schematic the agent sees and a whole-phantom view for people.
+"""Drawing the state: the focus-window schematic the agent sees, a whole-phantom view for people and a
+picture of episodes' paths (`gwtool navigate`).
 
 The real system fed the agent a schematic drawn from segmentation, not camera pixels (paper "State",
 ../shared/design/environment.md): black background, 1 px white lumen edges, the wire as a ~3 px grey
@@ -8,10 +9,13 @@ lumen edges are computed once per phantom; each frame is a slice copy plus a few
 
 from __future__ import annotations
 
+from typing import Any
+
 import cv2
 import numpy as np
 
 from gwtool.env.config import EnvConfig
+from gwtool.rollout import EpisodeRecord
 
 _SHIFT = 4  # cv2 sub-pixel drawing: coordinates carry 4 fractional bits
 _ONE = 1 << _SHIFT
@@ -150,3 +154,43 @@ class OverviewRenderer:
         if text:
             cv2.putText(img, text, (8, 22), cv2.FONT_HERSHEY_SIMPLEX, 0.55, (0, 0, 0), 1, cv2.LINE_AA)
         return img
+
+
+_TRACE_COLOURS = [(31, 119, 180), (255, 127, 14), (44, 160, 44), (148, 103, 189), (214, 39, 40), (140, 86, 75),
+                  (227, 119, 194), (23, 190, 207)]
+
+
+def path_picture(env: Any, episodes: list[EpisodeRecord], wires_px: list[np.ndarray], scale: int = 2) -> np.ndarray:
+    """RGB picture of the phantom (a GuidewireEnv's) with each episode's tip path and final wire
+    (`wires_px`, one per episode) in its own colour, goals as rings, terminal signals in red, and a
+    legend panel on the right."""
+    ov = OverviewRenderer(env.phantom.mask, env.phantom.catheter_path_px, scale=scale)
+    img = ov.base.copy()
+    for k, (ep, wire_px) in enumerate(zip(episodes, wires_px)):
+        colour = _TRACE_COLOURS[k % len(_TRACE_COLOURS)]
+        spec = env.specs.get(ep.target)
+        if spec is not None:
+            for c in spec.terminals_px:
+                ov._disc(img, c, spec.terminal_radius_px, (220, 0, 0))
+            ov._disc(img, spec.goal_px, spec.goal_radius_px, colour, filled=False)
+        if wire_px is not None:
+            cv2.polylines(img, [ov._pts(wire_px)], False, tuple(int(0.55 * c) for c in colour), 2 * scale, cv2.LINE_AA, 4)
+        trace = np.asarray(ep.tip_px, dtype=np.float64)
+        if len(trace) >= 2:
+            cv2.polylines(img, [ov._pts(trace)], False, colour, max(1, scale), cv2.LINE_AA, 4)
+        ov._disc(img, trace[-1], 2.5, colour)
+    labels = [f"{ep.target}: {'reached' if ep.success else ep.info.get('terminal_reason', '') or 'not reached'}, {ep.steps} steps"
+              for ep in episodes]
+    width = max([cv2.getTextSize(t, cv2.FONT_HERSHEY_SIMPLEX, 0.5, 1)[0][0] for t in labels] + [250]) + 64
+    panel = np.full((img.shape[0], width, 3), 255, np.uint8)
+    cv2.putText(panel, f"{env.phantom.id}: scripted expert", (12, 28), cv2.FONT_HERSHEY_SIMPLEX, 0.6, (0, 0, 0), 1, cv2.LINE_AA)
+    for k, label in enumerate(labels):
+        colour = _TRACE_COLOURS[k % len(_TRACE_COLOURS)]
+        y = 62 + 26 * k
+        cv2.line(panel, (12, y - 5), (40, y - 5), colour, 3, cv2.LINE_AA)
+        cv2.putText(panel, label, (48, y), cv2.FONT_HERSHEY_SIMPLEX, 0.5, (0, 0, 0), 1, cv2.LINE_AA)
+    y = 62 + 26 * len(episodes) + 10
+    for text, colour in (("tip path (thin), final wire (thick)", (90, 90, 90)), ("goal: ring", (90, 90, 90)), ("terminal signal", (220, 0, 0))):
+        cv2.putText(panel, text, (12, y), cv2.FONT_HERSHEY_SIMPLEX, 0.45, colour, 1, cv2.LINE_AA)
+        y += 22
+    return np.concatenate([img, panel], axis=1)

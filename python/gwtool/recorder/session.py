@@ -5,14 +5,15 @@ from __future__ import annotations
 
 import threading
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable
 
 import numpy as np
 
-from gwtool.demo.format import DemoEpisode, episode_paths, load_episode, next_episode_path, save_episode
+from gwtool.demo.format import episode_paths, load_episode, next_episode_path, save_episode
 from gwtool.errors import GwtoolError
+from gwtool.rollout import EpisodeRecord
 
 ACTION_NAMES = ("forward", "backward", "rotate")
 
@@ -31,20 +32,6 @@ def parse_action(action: Any) -> int:
     if isinstance(action, (int, np.integer)) and not isinstance(action, bool) and 0 <= int(action) <= 2:
         return int(action)
     raise GwtoolError(f"unknown action {action!r} (use 0/1/2 or {', '.join(ACTION_NAMES)})")
-
-
-@dataclass
-class EpisodeRecord:
-    """What the operator has done so far in the current episode (the arrays of a DemoEpisode)."""
-
-    target: str
-    seed: int | None
-    started: float
-    frames: list[np.ndarray] = field(default_factory=list)
-    actions: list[int] = field(default_factory=list)
-    rewards: list[float] = field(default_factory=list)
-    tip_px: list[np.ndarray] = field(default_factory=list)
-    key_times: list[float] = field(default_factory=list)
 
 
 @dataclass(frozen=True)
@@ -97,7 +84,8 @@ class RecordingSession:
         self.seed = seed
         self._clock = clock
         self.lock = threading.RLock()
-        self._episode: EpisodeRecord | None = None
+        self._episode: EpisodeRecord | None = None  # the running episode (what the operator has done so far)
+        self._started = 0.0  # clock time of its reset
         self._last_info: dict[str, Any] = {}
         self._last_command: str = ""
         self._frame_id = 0
@@ -177,10 +165,9 @@ class RecordingSession:
             # episode k of the folder (aborted ones included) always starts from seed + k - 1
             number = int(next_episode_path(self.out_dir).stem.split("_")[1])
             ep_seed = None if self.seed is None else self.seed + number - 1
-            _, info = self.env.reset(seed=ep_seed, options={"target": target})
-            self._episode = EpisodeRecord(target=target, seed=ep_seed, started=self._clock())
-            self._episode.frames.append(np.array(self.env.unwrapped.last_frame, dtype=np.uint8))
-            self._episode.tip_px.append(np.asarray(info["tip_px"], dtype=np.float32))
+            obs, info = self.env.reset(seed=ep_seed, options={"target": target})
+            self._episode = EpisodeRecord(obs, info, seed=ep_seed, keep_frames=True)
+            self._started = self._clock()
             self._last_info = info
             self._last_command = ""
             self._frame_id += 1
@@ -193,60 +180,35 @@ class RecordingSession:
             ep = self._episode
             if ep is None:
                 raise SessionStateError("no episode is running (start one first)")
-            pressed = self._clock() - ep.started
-            _, reward, terminated, truncated, info = self.env.step(a)
-            ep.key_times.append(pressed)
-            ep.actions.append(a)
-            ep.rewards.append(float(reward))
-            ep.frames.append(np.array(self.env.unwrapped.last_frame, dtype=np.uint8))
-            ep.tip_px.append(np.asarray(info["tip_px"], dtype=np.float32))
-            self._last_info = info
+            pressed = self._clock() - self._started
+            step = ep.add(a, *self.env.step(a), key_time=pressed)
+            self._last_info = step.info
             self._last_command = ACTION_NAMES[a]
             self._frame_id += 1
-            if terminated or truncated:
-                self._write(aborted=False, terminated=bool(terminated), truncated=bool(truncated))
+            if step.done:
+                self._write(aborted=False)
             return self.state()
 
     def abort(self) -> dict[str, Any]:
         """End the current episode by the operator's choice; it is kept apart in aborted/."""
         with self.lock:
             if self._episode is not None:
-                self._write(aborted=True, terminated=False, truncated=False)
+                self._write(aborted=True)
             return self.state()
 
     def finish(self) -> dict[str, Any]:
         """Stop recording: a running episode is kept as aborted, then the session ends."""
         with self.lock:
             if self._episode is not None:
-                self._write(aborted=True, terminated=False, truncated=False)
+                self._write(aborted=True)
             self.finished.set()
             return self.state()
 
-    def _write(self, aborted: bool, terminated: bool, truncated: bool) -> None:
+    def _write(self, aborted: bool) -> None:
         ep = self._episode
         assert ep is not None
-        info = self._last_info
-        phantom = self.env.unwrapped.phantom
-        reason = "operator-abort" if aborted else str(info.get("terminal_reason") or "")
-        demo = DemoEpisode(
-            frames=np.stack(ep.frames),
-            actions=np.array(ep.actions, dtype=np.int64),
-            rewards=np.array(ep.rewards, dtype=np.float32),
-            tip_px=np.stack(ep.tip_px),
-            key_times=np.array(ep.key_times, dtype=np.float64),
-            target=ep.target,
-            source="human",
-            phantom=phantom.id,
-            phantom_hash=phantom.hash,
-            success=bool(info.get("success", False)) and not aborted,
-            terminated=terminated,
-            truncated=truncated,
-            aborted=aborted,
-            terminal_reason=reason,
-            operator=self.operator,
-            seed=ep.seed,
-            extra={"episode_wall_time_s": round(self._clock() - ep.started, 3)},
-        )
+        demo = ep.to_demo(self.env.unwrapped.phantom, "human", self.operator, aborted=aborted,
+                          extra={"episode_wall_time_s": round(self._clock() - self._started, 3)})
         path = save_episode(next_episode_path(self.out_dir, aborted=aborted), demo)
         self._episode = None
         if not aborted:
@@ -258,7 +220,7 @@ class RecordingSession:
             steps=demo.steps,
             success=demo.success,
             aborted=aborted,
-            terminal_reason=reason,
+            terminal_reason=demo.terminal_reason,
             total_reward=float(demo.rewards.sum()),
         )
         self.results.append(result)
@@ -289,8 +251,8 @@ class RecordingSession:
                 "phantom": self.env.unwrapped.phantom.id,
                 "operator": self.operator,
                 "target": ep.target if ep else self.next_target(),
-                "step": len(ep.actions) if ep else 0,
-                "elapsed_s": round(self._clock() - ep.started, 3) if ep else 0.0,
+                "step": ep.steps if ep else 0,
+                "elapsed_s": round(self._clock() - self._started, 3) if ep else 0.0,
                 "last_command": self._last_command,
                 "frame_id": self._frame_id,
                 "tip_px": [float(v) for v in np.asarray(info.get("tip_px", (0.0, 0.0))).reshape(-1)[:2]],

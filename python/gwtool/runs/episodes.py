@@ -13,7 +13,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import pandas as pd
 
 from gwtool.errors import GwtoolError
 from gwtool.fileio import atomic_write_text
@@ -121,27 +120,47 @@ def _parse_success(values: list[str], path: Path) -> np.ndarray:
     return out
 
 
+def _read_rows(path: Path) -> tuple[list[str], list[list[str]]]:
+    """Header and rows of a CSV file (blank lines skipped); an undecodable file raises GwtoolError."""
+    try:
+        with open(path, newline="", encoding="utf-8") as fh:
+            lines = [row for row in csv.reader(fh) if row]
+    except (OSError, UnicodeDecodeError, csv.Error) as exc:
+        raise GwtoolError(f"unreadable episodes table ({type(exc).__name__}: {str(exc).splitlines()[0]})", path) from None
+    if not lines:
+        raise GwtoolError("unreadable episodes table (empty file)", path)
+    return [c.strip() for c in lines[0]], lines[1:]
+
+
+def _number(text: str) -> float:
+    try:
+        return float(text.strip())
+    except ValueError:
+        return float("nan")
+
+
 def load_episodes(path: str | Path) -> EpisodeTable:
     """Read and validate an `episodes.csv`; errors name the file, the column and the row."""
     path = Path(path)
     if not path.is_file():
         raise GwtoolError("episodes file not found", path)
-    try:
-        df = pd.read_csv(path, dtype=str, keep_default_na=False)
-    except (OSError, UnicodeDecodeError, pd.errors.ParserError, pd.errors.EmptyDataError) as exc:
-        raise GwtoolError(f"unreadable episodes table ({type(exc).__name__}: {str(exc).splitlines()[0]})", path) from exc
-    df.columns = [c.strip() for c in df.columns]
-    missing = [c for c in EPISODE_COLUMNS if c not in df.columns]
+    header, rows = _read_rows(path)
+    missing = [c for c in EPISODE_COLUMNS if c not in header]
     if missing:
         raise GwtoolError(f"missing column(s) {', '.join(missing)} in episodes table", path)
-    if len(df) == 0:
+    if not rows:
         raise GwtoolError("episodes table has no rows", path)
+    for i, row in enumerate(rows):
+        if len(row) != len(header):
+            raise GwtoolError(f"unreadable episodes table (row {i + 2} has {len(row)} fields, the header "
+                              f"{len(header)})", path)
+    text = {name: [row[header.index(name)] for row in rows] for name in EPISODE_COLUMNS}
     cols: dict[str, np.ndarray] = {}
     for name in ("episode", *NUMERIC_COLUMNS):
-        num = pd.to_numeric(df[name].str.strip(), errors="coerce").to_numpy(dtype=float)
+        num = np.array([_number(v) for v in text[name]], dtype=float)
         bad = np.flatnonzero(~np.isfinite(num))
         if len(bad):
-            raise GwtoolError(f"column {name!r} row {bad[0] + 2}: {df[name].iloc[bad[0]]!r} is not a finite number", path)
+            raise GwtoolError(f"column {name!r} row {bad[0] + 2}: {text[name][bad[0]]!r} is not a finite number", path)
         cols[name] = num
     episode = cols.pop("episode")
     if np.any(episode != np.round(episode)):
@@ -151,12 +170,7 @@ def load_episodes(path: str | Path) -> EpisodeTable:
     dup = np.flatnonzero(np.diff(episode[order]) == 0)
     if len(dup):
         raise GwtoolError(f"episode {episode[order][dup[0]]} appears more than once", path)
-    success = _parse_success(df["success"].tolist(), path)
-    return EpisodeTable(
-        path=path,
-        episode=episode[order],
-        target=df["target"].str.strip().to_numpy(dtype=str)[order],
-        success=success[order],
-        terminal_reason=df["terminal_reason"].str.strip().to_numpy(dtype=str)[order],
-        **{k: v[order] for k, v in cols.items()},
-    )
+    success = _parse_success(text["success"], path)
+    strings = {name: np.array([v.strip() for v in text[name]], dtype=str)[order] for name in ("target", "terminal_reason")}
+    return EpisodeTable(path=path, episode=episode[order], success=success[order], **strings,
+                        **{k: v[order] for k, v in cols.items()})

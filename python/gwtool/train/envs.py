@@ -45,9 +45,12 @@ def make_env(cfg: RunConfig) -> Any:
         except (ImportError, AttributeError) as exc:
             raise GwtoolError(f"cannot find environment class {cfg.env_id!r}: {exc}") from None
         env = env_class(**kwargs)
+        if not cfg.guidewire:
+            env = gym.wrappers.TimeLimit(env, cfg.max_steps)
     else:
+        limit = {} if cfg.guidewire else {"max_episode_steps": cfg.max_steps}  # GuidewireEnv ends at max_steps itself
         try:
-            env = gym.make(cfg.env_id, **kwargs)
+            env = gym.make(cfg.env_id, **kwargs, **limit)
         except gym.error.Error as exc:
             raise GwtoolError(f"cannot make environment {cfg.env_id!r}: {exc}") from None
     check_spaces(env, cfg.env_id)

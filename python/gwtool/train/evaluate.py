@@ -14,8 +14,8 @@ from gwtool.fileio import atomic_write_text
 from gwtool.train.config import RunConfig
 from gwtool.train.envs import episode_seed, make_env, tip_zone
 from gwtool.train.progress import RunProgress
-from gwtool.runs import EpisodeLog
-from gwtool.train.run import EpisodeRecorder
+from gwtool.rollout import rollout
+from gwtool.runs import EpisodeLog, write_trajectory
 
 
 @dataclass
@@ -75,16 +75,12 @@ def evaluate(model: str | Path, out: str | Path, phantom: str = "lad2d", stage: 
         task = bar.add("eval", episodes, 0)
         for number in range(1, episodes + 1):
             t0 = time.perf_counter()
-            obs, info = environment.reset(seed=episode_seed(seed, "eval", number))
-            rec = EpisodeRecorder(info, zone_of)
-            terminated = truncated = False
-            while not (terminated or truncated):
-                action = agent.act_greedy(obs)
-                obs, reward, terminated, truncated, info = environment.step(action)
-                truncated = truncated or len(rec.actions) + 1 >= max_steps
-                rec.step(action, reward, bool(truncated and not terminated), info)
+            rec = rollout(environment, lambda obs, info: agent.act_greedy(obs), seed=episode_seed(seed, "eval", number),
+                          zone_of=zone_of)
             rows.append(rec.row(number, time.perf_counter() - t0))
-            rec.save_trajectory(out / "trajectories", number)
+            traj = rec.trajectory()
+            if traj is not None:
+                write_trajectory(out / "trajectories", number, traj)
             bar.advance(task, 1, success=f"{np.mean([r['success'] for r in rows]):.0%}", steps=rows[-1]["steps"])
     environment.close()
     log.rows = rows

@@ -32,10 +32,10 @@ import numpy as np
 from gwtool.errors import GwtoolError
 from gwtool.train.config import RunConfig, validate_config
 from gwtool.train.envs import episode_seed, make_env, tip_zone
+from gwtool.rollout import Actor, EpisodeRecord, Step, rollout
 from gwtool.train.fill import ZoneMixedActor, fill_actor
 from gwtool.train.progress import RunProgress
-from gwtool.train.run import EpisodeRecorder
-from gwtool.runs import EpisodeLog, RunFolder
+from gwtool.runs import EpisodeLog, RunFolder, write_trajectory
 
 CHECKPOINT_FORMAT = "gwtool-train-state"
 CHECKPOINT_VERSION = 1
@@ -234,9 +234,9 @@ class Trainer:
                 self.counters.fill_wra_steps += actor.counts["wra"]
                 actor.counts = {"policy": 0, "wra": 0}
             elif policy is not None:
-                self.counters.fill_policy_steps += len(rec.actions)
+                self.counters.fill_policy_steps += rec.steps
             else:
-                self.counters.fill_wra_steps += len(rec.actions)
+                self.counters.fill_wra_steps += rec.steps
             if interrupted:
                 raise _Interrupted
 
@@ -267,8 +267,9 @@ class Trainer:
             row = rec.row(number, wall)
             self.log.append(row)
             self._window.append(row["success"])
-            if number % cfg.trajectory_every == 0 or number == 1:
-                rec.save_trajectory(self.folder.trajectories, number)
+            traj = rec.trajectory() if number % cfg.trajectory_every == 0 or number == 1 else None
+            if traj is not None:
+                write_trajectory(self.folder.trajectories, number, traj)
             ups = (self.counters.updates - u0) / max(wall, 1e-9)
             self._log_episode(row, ups)
             self.bar.advance(task, 1, success=f"{np.mean(self._window):.0%}", steps=row["steps"], ups=f"{ups:.1f}")
@@ -279,30 +280,26 @@ class Trainer:
     def _act(self, obs: np.ndarray, info: dict[str, Any]) -> int:
         return int(self.agent.act(obs))
 
-    def _episode(self, phase: str, number: int, actor: Callable[[np.ndarray, dict], int],
-                 after_step: Callable[[], None], limit: int | None = None) -> tuple[EpisodeRecorder, bool]:
+    def _episode(self, phase: str, number: int, actor: Actor, after_step: Callable[[], None],
+                 limit: int | None = None) -> tuple[EpisodeRecord, bool]:
         """One episode into the replay; `after_step` runs after each stored step; `limit` cuts it (fill budget).
 
         Returns the episode's record and whether a Ctrl-C cut it short.
         """
         replay = self.agent.replay
-        obs, info = self.env.reset(seed=episode_seed(self.cfg.seed, phase, number))
-        replay.start_episode(obs[-1])
-        rec = EpisodeRecorder(info, self.zone_of)
-        while True:
-            action = actor(obs, info)
-            obs, reward, terminated, truncated, info = self.env.step(action)
-            steps = len(rec.actions) + 1
-            terminated = bool(terminated)
-            truncated = bool(truncated) or (steps >= self.cfg.max_steps and not terminated)
-            ended = terminated or truncated
-            cut = limit is not None and steps >= limit and not ended
-            interrupted = self._stop and not ended and not cut
-            replay.add(action, float(reward), obs[-1], terminated, truncated or cut or interrupted)
-            rec.step(action, reward, truncated, info)
+        interrupted = False
+
+        def on_step(step: Step, record: EpisodeRecord) -> bool:
+            nonlocal interrupted
+            cut = limit is not None and record.steps >= limit and not step.done
+            interrupted = self._stop and not step.done and not cut
+            replay.add(step.action, step.reward, step.obs[-1], step.terminated, step.truncated or cut or interrupted)
             after_step()
-            if ended or cut or interrupted:
-                return rec, interrupted
+            return cut or interrupted
+
+        record = rollout(self.env, actor, on_step, seed=episode_seed(self.cfg.seed, phase, number),
+                         on_reset=lambda obs, info: replay.start_episode(obs[-1]), zone_of=self.zone_of)
+        return record, interrupted
 
     # ------------------------------------------------------------------ logging
     def _record(self, phase: str, stats: dict[str, float]) -> None:
