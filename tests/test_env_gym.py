@@ -57,7 +57,7 @@ def test_spaces_info_and_observation_layout(env):
     obs2, r, term, trunc, info2 = env.step(0)
     assert (obs2[-1] == env.last_frame).all() and (obs2[:3] == obs[1:]).all()
     assert INFO_KEYS <= set(info2)
-    assert info2["sim_time_s"] == pytest.approx(env.config.command_duration_s) and info2["wall_time_s"] > 0
+    assert info2["sim_time_s"] == pytest.approx(env.config.wire.command_duration_s) and info2["wall_time_s"] > 0
     assert info2["roller_mm"] == pytest.approx(info["roller_mm"] + 0.4)
     np.testing.assert_allclose(info2["tip_px"], np.asarray(info2["tip_mm"])[:2] / env.phantom.mm_per_px, atol=1e-9)
 

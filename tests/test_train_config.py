@@ -3,10 +3,11 @@
 from __future__ import annotations
 
 import pytest
+import yaml
 
 from gwtool.cli.train import parse_wra
 from gwtool.errors import GwtoolError
-from gwtool.train.config import RunConfig, dump_config, load_config
+from gwtool.train.config import RunConfig, dump_config, load_config, validate_config
 from gwtool.train.presets import PRESETS, compose_config
 
 # Table 1 of Kweon et al.: stage, fill size, fill method, WRA probabilities, policy zones, transfer source,
@@ -34,7 +35,7 @@ def test_presets_reproduce_table1(name):
     assert (cfg.init is not None) == (init_from is not None)
     assert (cfg.demos is not None) == demos
     if demos:
-        assert cfg.agent["pretrain_steps"] == 1000
+        assert cfg.agent.pretrain_steps == 1000
 
 
 @pytest.mark.parametrize("name", ["M2", "M3", "D1", "D2"])
@@ -99,20 +100,49 @@ def test_missing_config_file(tmp_path):
 
 
 def test_unknown_agent_setting_named():
-    from gwtool.train.agent_io import resolve_agent_config
-
-    with pytest.raises(GwtoolError, match="field 'agent.hiden'"):
-        resolve_agent_config(RunConfig(agent={"hiden": 64}))
-    with pytest.raises(GwtoolError, match="field 'agent.hidden'"):
-        resolve_agent_config(RunConfig(agent={"hidden": "wide"}))
+    with pytest.raises(GwtoolError, match="c.yaml: invalid run config: field 'agent.hiden': unknown agent setting"):
+        validate_config({"agent": {"hiden": 64}}, "c.yaml")
+    with pytest.raises(GwtoolError, match="field 'agent.hidden': Input should be a valid integer"):
+        validate_config({"agent": {"hidden": "wide"}}, "c.yaml")
+    with pytest.raises(GwtoolError, match="field 'agent': invalid agent config: v_min must be below v_max"):
+        validate_config({"agent": {"v_min": 1.0}}, "c.yaml")
 
 
 def test_agent_config_beta_schedule_and_seed():
-    from gwtool.train.agent_io import resolve_agent_config
-
-    a = resolve_agent_config(RunConfig(episodes=1000, seed=5))
+    a = RunConfig(episodes=1000, seed=5).agent
     assert a.beta_steps == 10_000 + 150 * 1000 and a.seed == 5
-    assert resolve_agent_config(RunConfig(agent={"beta_steps": 77})).beta_steps == 77
+    assert RunConfig(agent={"beta_steps": 77}).agent.beta_steps == 77
+    assert RunConfig(seed=5, agent={"seed": 2}).agent.seed == 2
+
+
+def test_one_nested_typed_config():
+    """env and agent are the typed EnvConfig / AgentConfig; settings older runs wrote at the top level
+    (max_steps) or at the env level (command_duration_s) land where they are defined."""
+    from gwtool.agent import AgentConfig
+    from gwtool.env import EnvConfig
+
+    cfg = validate_config({"max_steps": 20, "env": {"command_duration_s": 0.2, "step_reward": -0.01},
+                           "agent": {"hidden": 32}})
+    assert isinstance(cfg.env, EnvConfig) and isinstance(cfg.agent, AgentConfig)
+    assert (cfg.env.max_steps, cfg.max_steps, cfg.env.wire.command_duration_s, cfg.env.step_reward) == (20, 20, 0.2, -0.01)
+    assert "max_steps" not in cfg.to_dict() and cfg.to_dict()["env"]["wire"]["command_duration_s"] == 0.2
+    assert validate_config(cfg.to_dict()) == cfg
+    with pytest.raises(GwtoolError, match="field 'env.wire.substepz': Unexpected keyword argument"):
+        validate_config({"env": {"wire": {"substepz": 2}}})
+
+
+def test_config_yaml_of_a_run_written_by_the_previous_version(tmp_path):
+    """config.yaml as gwtool 0.1.0 wrote it before the typed config (flat max_steps, command_duration_s in
+    env, agent fully spelled out) still loads, to the same settings."""
+    old = RunConfig().to_dict()
+    old_env = {k: v for k, v in old["env"].items() if k != "wire"}
+    old_env["command_duration_s"] = 0.1
+    old = {**{k: v for k, v in old.items() if k != "env"}, "max_steps": 300, "env": {**old_env, "max_steps": 500}}
+    path = tmp_path / "config.yaml"
+    path.write_text(yaml.safe_dump(old, sort_keys=False))
+    cfg = load_config(path)
+    assert cfg.env.max_steps == 300  # the run enforced the top-level max_steps
+    assert cfg.env.wire.command_duration_s == 0.1 and cfg.agent == RunConfig().agent
 
 
 def test_parse_wra():

@@ -104,12 +104,13 @@ def test_eval_cli_on_guidewire_env(p2_run, tmp_path):
 
 def test_model_of_another_phantom_rejected_on_lad2d(tmp_path):
     from gwtool.agent import AgentConfig, RainbowAgent
+    from gwtool.train.config import TaskConfig
     from gwtool.train.evaluate import evaluate
 
     agent = RainbowAgent(AgentConfig(hidden=32, buffer_size=100), with_replay=False)
     path = agent.save(tmp_path / "m.pt", extra={"phantom": "rca3d", "phantom_hash": "x"})
     with pytest.raises(GwtoolError, match="trained on phantom 'rca3d', not 'lad2d'"):
-        evaluate(path, tmp_path / "ev", phantom="lad2d", stage="proximal", episodes=1, progress=False)
+        evaluate(path, tmp_path / "ev", TaskConfig(phantom="lad2d", stage="proximal"), episodes=1, progress=False)
 
 
 def test_p1_with_scripted_demonstrations(tmp_path):

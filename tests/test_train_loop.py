@@ -15,6 +15,7 @@ import torch
 
 from gwtool.agent.toy import ToyGoalSideEnv
 from gwtool.errors import GwtoolError
+from gwtool.train.config import TaskConfig
 from gwtool.train.loop import Trainer, resume_config, train
 from gwtool.train.presets import compose_config
 from gwtool.runs import EPISODE_COLUMNS, RunFolder
@@ -79,8 +80,7 @@ for _id, _cls in (("gwtool-test/ZoneToy-v0", ZoneToy), ("gwtool-test/Interruptin
 
 def test_tiny_run_end_to_end(tmp_path):
     cfg = tiny()
-    trainer = Trainer(cfg.model_copy(update={"agent": {**SMALL_AGENT, "seed": 0}}), RunFolder(tmp_path / "r"),
-                      progress=False)
+    trainer = Trainer(cfg, RunFolder(tmp_path / "r"), progress=False)
     RunFolder(tmp_path / "r").write_config(cfg.to_dict())
     result = trainer.run()
     c = result.counters
@@ -144,7 +144,7 @@ def test_p1_demonstrations_pretraining_and_fill(tmp_path):
     cfg = tiny(preset="P1", demos=str(demos), episodes=2, yaml={"fill": {"steps": 40}})
     assert (cfg.model, cfg.fill.method) == ("P1", "wra")
     folder = RunFolder(tmp_path / "p1")
-    trainer = Trainer(cfg.model_copy(update={"agent": {**SMALL_AGENT, "seed": 0}}), folder, progress=False)
+    trainer = Trainer(cfg, folder, progress=False)
     folder.write_config(cfg.to_dict())
     c = trainer.run().counters
     replay = trainer.agent.replay
@@ -164,9 +164,8 @@ def test_demos_from_another_phantom_rejected(tmp_path):
     ep = load_episode(demos / "episode_00001.npz")
     ep.phantom = "rca3d"
     save_episode(demos / "episode_00001.npz", ep)
-    cfg = compose_config("P1", demos=str(demos)).model_copy(update={"env_id": TOY})
-    trainer = Trainer(cfg.model_copy(update={"agent": dict(SMALL_AGENT), "demos": None}), RunFolder(tmp_path / "x"),
-                      progress=False)
+    cfg = compose_config("P1", {"agent": SMALL_AGENT}, demos=str(demos)).model_copy(update={"env_id": TOY})
+    trainer = Trainer(cfg.model_copy(update={"demos": None}), RunFolder(tmp_path / "x"), progress=False)
     trainer.cfg = cfg.model_copy(update={"env_id": "gwtool/Guidewire-v0"})  # pretend: the phantom check applies
     with pytest.raises(GwtoolError, match="recorded on phantom 'rca3d'"):
         trainer._load_demos()
@@ -252,7 +251,7 @@ def test_eval_writes_episodes_csv(tmp_path):
     from gwtool.train.evaluate import evaluate
 
     train(tiny(episodes=2), tmp_path / "r", progress=False)
-    summary = evaluate(tmp_path / "r" / "model.pt", tmp_path / "ev", env_id=TOY, episodes=5, max_steps=20,
+    summary = evaluate(tmp_path / "r" / "model.pt", tmp_path / "ev", TaskConfig(env_id=TOY, max_steps=20), episodes=5,
                        progress=False)
     table = rows(tmp_path / "ev" / "episodes.csv")
     assert len(table) == 5 and summary.episodes == 5
@@ -265,7 +264,7 @@ def test_eval_rejects_model_of_another_phantom(tmp_path):
 
     init = _fresh_model(tmp_path, "gwtool-test/ZoneToy-v0")
     with pytest.raises(GwtoolError, match="trained on phantom 'gwtool-test/ZoneToy-v0'"):
-        evaluate(init, tmp_path / "ev", env_id=TOY, episodes=1, progress=False)
+        evaluate(init, tmp_path / "ev", TaskConfig(env_id=TOY), episodes=1, progress=False)
 
 
 def test_checkpoint_mismatch_exits_2_through_cli(tmp_path):

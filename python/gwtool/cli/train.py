@@ -104,9 +104,11 @@ def register(app: typer.Typer, phantom_app: typer.Typer | None = None, demo_app:
         progress: bool = typer.Option(True, help="Show a progress bar."),
     ) -> None:
         """Greedy evaluation with the mean weights: writes episodes.csv and summary.json, prints a summary."""
+        from gwtool.train.config import TaskConfig, validate_config
         from gwtool.train.evaluate import evaluate
 
+        task = validate_config({"phantom": phantom, "stage": stage, "seed": seed, "max_steps": max_steps}, None,
+                               TaskConfig, "options")
         out = out or model.parent / f"eval-{stage}"
-        summary = evaluate(model, out, phantom=phantom, stage=stage, episodes=episodes, seed=seed, max_steps=max_steps,
-                           progress=progress)
+        summary = evaluate(model, out, task, episodes=episodes, progress=progress)
         typer.echo(summary.text())

@@ -1,4 +1,5 @@
-"""Environment settings (EnvConfig): robot step sizes, episode length, rewards, state image and reset motion.
+"""Environment settings (EnvConfig): robot step sizes, episode length, rewards, state image, reset motion
+and the simulated wire (`wire`, gwtool.rodsim.WireConfig: discretisation and seconds per command).
 
 Defaults are the paper's (Kweon et al., "Action", "Rewards", "State") and the authors' configuration
 (../shared/design/environment.md); every value can be overridden by keyword or from a dict/YAML block.
@@ -7,10 +8,17 @@ Defaults are the paper's (Kweon et al., "Action", "Rewards", "State") and the au
 from __future__ import annotations
 
 import dataclasses
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any, Mapping
 
+from pydantic import TypeAdapter, ValidationError
+
 from gwtool.errors import GwtoolError
+from gwtool.rodsim import WireConfig
+from gwtool.userfile import validation_message
+
+# Settings older gwtool versions kept at the env level (run folders' config.yaml still hold them there).
+_MOVED_TO_WIRE = ("command_duration_s",)
 
 
 @dataclass(frozen=True)
@@ -24,8 +32,6 @@ class EnvConfig:
     # rotation keeps its sign until the next step would pass +-max_roller_deg, then it reverses.
     max_roller_deg: float = 180.0
     initial_rotation_sign: int = 1
-    # Simulated duration of one robot command (the real robot ran about 10 commands per second).
-    command_duration_s: float = 0.1
 
     # Episode and rewards (paper "Rewards"): -0.001 per step, 0 at a subgoal or the goal, -0.5 at a
     # terminal signal, which ends the episode; success = goal within max_steps.
@@ -62,6 +68,10 @@ class EnvConfig:
     # seeds give identical info dicts (gymnasium's env checker compares them exactly).
     report_wall_time: bool = True
 
+    # The simulated wire: discretisation, and wire.command_duration_s, the simulated seconds of one
+    # robot command (0.1 s: the real robot ran about 10 commands per second).
+    wire: WireConfig = field(default_factory=WireConfig)
+
     def __post_init__(self) -> None:
         problems = []
         if self.advance_mm <= 0:
@@ -72,8 +82,8 @@ class EnvConfig:
             problems.append("max_roller_deg must be >= rotate_deg")
         if self.initial_rotation_sign not in (-1, 1):
             problems.append("initial_rotation_sign must be -1 or +1")
-        if self.command_duration_s <= 0:
-            problems.append("command_duration_s must be > 0")
+        if self.wire.command_duration_s <= 0:
+            problems.append("wire.command_duration_s must be > 0")
         if self.max_steps < 1:
             problems.append("max_steps must be >= 1")
         if self.obs_size < 8:
@@ -94,18 +104,32 @@ class EnvConfig:
             raise ValueError("invalid EnvConfig: " + "; ".join(problems))
 
     @classmethod
+    def upgrade(cls, values: Mapping[str, Any]) -> dict[str, Any]:
+        """A settings mapping in today's layout: keys older versions kept at the env level move into `wire`."""
+        values = dict(values)
+        moved = {k: values.pop(k) for k in _MOVED_TO_WIRE if k in values}
+        if moved:
+            wire = values.get("wire") or {}
+            wire = dataclasses.asdict(wire) if dataclasses.is_dataclass(wire) else dict(wire)
+            values["wire"] = {**wire, **moved}
+        return values
+
+    @classmethod
     def from_mapping(cls, values: Mapping[str, Any] | None, source: object | None = None) -> "EnvConfig":
         """Build from a dict (e.g. a YAML block); unknown keys or bad values raise GwtoolError naming `source`."""
-        values = dict(values or {})
+        values = cls.upgrade(values or {})
         known = {f.name for f in dataclasses.fields(cls)}
         unknown = sorted(set(values) - known)
         if unknown:
             raise GwtoolError(f"unknown environment setting(s): {', '.join(unknown)}", source)
         try:
-            return cls(**values)
-        except (TypeError, ValueError) as exc:
-            raise GwtoolError(str(exc), source) from None
+            return _ADAPTER.validate_python(values)
+        except ValidationError as exc:
+            raise GwtoolError(f"invalid environment settings: {validation_message(exc)}", source) from None
 
     def replace(self, **changes: Any) -> "EnvConfig":
         """A copy with some fields changed (validated)."""
-        return dataclasses.replace(self, **changes)
+        return self.from_mapping({**{f.name: getattr(self, f.name) for f in dataclasses.fields(self)}, **changes})
+
+
+_ADAPTER = TypeAdapter(EnvConfig)

@@ -90,7 +90,7 @@ class GuidewireEnv(gym.Env):
         if max_steps is not None:
             overrides["max_steps"] = max_steps
         if overrides:
-            cfg = EnvConfig.from_mapping({**cfg.__dict__, **overrides})
+            cfg = cfg.replace(**overrides)
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise GwtoolError(f"unknown render_mode {render_mode!r} (supported: rgb_array)")
         self.config = cfg
@@ -140,7 +140,7 @@ class GuidewireEnv(gym.Env):
             path_mm = np.asarray(ph.catheter_path_px, dtype=np.float64) * float(ph.mm_per_px)
         cath = Catheter(path_mm=path_mm, inner_diameter_mm=float(ph.catheter_inner_diameter_mm))
         try:
-            return Wire(dev, lumen, cath, tip_offset_mm=0.0, seed=int(seed or 0), command_duration_s=cfg.command_duration_s)
+            return Wire(dev, lumen, cath, tip_offset_mm=0.0, seed=int(seed or 0), config=cfg.wire)
         except ValueError as exc:
             raise GwtoolError(f"cannot place the wire in this phantom: {exc}", getattr(ph, "id", None)) from None
 
@@ -308,7 +308,7 @@ class GuidewireEnv(gym.Env):
         adv, rot = self.drive.command(int(action))
         ok = self._physics_step(Command(advance_mm=adv, rotate_deg=rot))
         self._steps += 1
-        step_sim = self.config.command_duration_s
+        step_sim = self.config.wire.command_duration_s
         self._sim_time += step_sim
         terminated = truncated = False
         if not ok:

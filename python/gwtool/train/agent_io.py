@@ -1,36 +1,14 @@
-"""The run's agent: AgentConfig from the run config, transfer from a model.pt, model.pt with run metadata."""
+"""The run's agent: built from the run config, transferred from a model.pt, saved as model.pt with run metadata."""
 
 from __future__ import annotations
 
-from dataclasses import fields
 from pathlib import Path
 from typing import Any
 
 from gwtool.errors import GwtoolError
-from gwtool.train.config import RunConfig
-from gwtool.userfile import validation_message
+from gwtool.train.config import RunConfig, TaskConfig
 
 MODEL_FORMAT = "gwtool-model"
-
-
-def resolve_agent_config(cfg: RunConfig, source: object | None = None):
-    """AgentConfig = paper defaults < planned beta schedule and run seed < the run's `agent` overrides."""
-    from pydantic import TypeAdapter, ValidationError
-
-    from gwtool.agent import AgentConfig
-
-    from gwtool.train.loop import PLANNED_STEPS_PER_EPISODE
-
-    known = {f.name for f in fields(AgentConfig)}
-    unknown = sorted(set(cfg.agent) - known)
-    if unknown:
-        raise GwtoolError(f"invalid run config: field 'agent.{unknown[0]}': unknown agent setting "
-                          f"(known: {', '.join(sorted(known))})", source)
-    planned = {"seed": cfg.seed, "beta_steps": cfg.fill.steps + PLANNED_STEPS_PER_EPISODE * cfg.episodes}
-    try:
-        return TypeAdapter(AgentConfig).validate_python({**planned, **cfg.agent})
-    except ValidationError as exc:
-        raise GwtoolError(f"invalid run config: {validation_message(exc, 'agent')}", source) from None
 
 
 def build_agent(cfg: RunConfig):
@@ -39,10 +17,10 @@ def build_agent(cfg: RunConfig):
 
     from gwtool.train.envs import N_ACTIONS, OBS_SHAPE
 
-    return RainbowAgent(resolve_agent_config(cfg), OBS_SHAPE, N_ACTIONS, with_replay=True)
+    return RainbowAgent(cfg.agent, OBS_SHAPE, N_ACTIONS, with_replay=True)
 
 
-def phantom_identity(phantom: Any, cfg: RunConfig) -> tuple[str, str]:
+def phantom_identity(phantom: Any, cfg: TaskConfig) -> tuple[str, str]:
     """(id, content hash) of the run's phantom; for a non-guidewire environment its env id and ''."""
     if phantom is None:
         return (cfg.phantom if cfg.guidewire else cfg.env_id), ""

@@ -1,18 +1,23 @@
 """RunConfig: everything that defines one training run, with the paper's defaults, validated from YAML.
 
-Defaults follow Kweon et al. (1000 episodes per stage, 500-step limit, an initial replay fill of
-10,000 transitions by weighted random action 0.4/0.2/0.4, Table 1). Learner hyper-parameters live in
-`agent` (overrides of gwtool.agent.AgentConfig, Table A1) and environment settings in `env`
-(overrides of gwtool.env.EnvConfig). Precedence when building a run: preset < YAML < CLI options.
+One nested, typed config: the task (`TaskConfig`: environment id, phantom, stage, targets, seed and
+`env`, the gwtool.env.EnvConfig settings), the fill, the training schedule and `agent` (the
+gwtool.agent.AgentConfig, Table A1). Defaults follow Kweon et al. (1000 episodes per stage, a
+500-step limit, an initial replay fill of 10,000 transitions by weighted random action 0.4/0.2/0.4,
+Table 1). Precedence when building a run: preset < YAML < CLI options. `agent.seed` and
+`agent.beta_steps` default to the run's seed and its planned environment steps.
 """
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
+from gwtool.agent.config import AgentConfig
+from gwtool.env.config import EnvConfig
 from gwtool.errors import GwtoolError
 from gwtool.runs.folder import config_text
 from gwtool.userfile import read_yaml_mapping, validation_message
@@ -23,6 +28,8 @@ FillMethod = Literal["wra", "policy", "mixed"]
 # Weighted random action probabilities (forward, backward, rotate), Table 1.
 WRA_DEFAULT = (0.4, 0.2, 0.4)
 WRA_DISTAL = (0.6, 0.2, 0.2)
+GUIDEWIRE_ENV_ID = "gwtool/Guidewire-v0"
+PLANNED_STEPS_PER_EPISODE = 150  # beta anneals over episodes x this (paper P2: ~165 early, ~63 late)
 
 
 class FillConfig(BaseModel):
@@ -50,19 +57,53 @@ class FillConfig(BaseModel):
         return self
 
 
-class RunConfig(BaseModel):
-    """One training run: phantom, stage, preset composition, fill, episodes, seed and overrides."""
+class TaskConfig(BaseModel):
+    """Where an agent acts: the environment, its phantom, stage and targets, its settings and the seed of
+    its episodes (shared by training and evaluation)."""
 
     model_config = ConfigDict(extra="forbid")
 
-    model: str = "custom"  # experiment name (Table 1 "Model": P1..D2); runs of one model are seeds
-    preset: str | None = None
     phantom: str = "lad2d"
     stage: Stage = "proximal"
     targets: list[str] | None = None  # None: the phantom's targets of `stage`
-    episodes: int = Field(1000, ge=1)  # paper: 1000 episodes per training run
-    max_steps: int = Field(500, ge=1)  # paper: success = goal within 500 steps
     seed: int = 0
+    env_id: str = GUIDEWIRE_ENV_ID
+    # GuidewireEnv's settings; another environment (env_id) gets only env.max_steps, as its step limit
+    env: EnvConfig = Field(default_factory=EnvConfig)
+
+    @model_validator(mode="before")
+    @classmethod
+    def _max_steps_into_env(cls, data: Any) -> Any:
+        """`max_steps` at the top level (config.yaml of older runs, a shorthand in user files) is env.max_steps."""
+        if isinstance(data, dict) and "max_steps" in data:
+            data = dict(data)
+            env = data.get("env") or {}
+            env = dataclasses.asdict(env) if isinstance(env, EnvConfig) else dict(env)
+            data["env"] = {**env, "max_steps": data.pop("max_steps")}
+        return data
+
+    @field_validator("env", mode="before")
+    @classmethod
+    def _env_layout(cls, value: Any) -> Any:
+        return EnvConfig.upgrade(value) if isinstance(value, dict) else value
+
+    @property
+    def guidewire(self) -> bool:
+        """True when the environment is GuidewireEnv (phantom, stage and targets apply)."""
+        return self.env_id == GUIDEWIRE_ENV_ID
+
+    @property
+    def max_steps(self) -> int:
+        """The step limit of an episode (env.max_steps; the environment enforces it)."""
+        return self.env.max_steps
+
+
+class RunConfig(TaskConfig):
+    """One training run: the task, preset composition, fill, episodes, transfer, demonstrations, agent."""
+
+    model: str = "custom"  # experiment name (Table 1 "Model": P1..D2); runs of one model are seeds
+    preset: str | None = None
+    episodes: int = Field(1000, ge=1)  # paper: 1000 episodes per training run
     fill: FillConfig = Field(default_factory=FillConfig)
     init: str | None = None  # model.pt to initialise from (transfer learning, TR)
     reset_head: bool = False  # re-initialise the final layer after loading `init` (weight initialisation, WI)
@@ -71,10 +112,27 @@ class RunConfig(BaseModel):
     trajectory_every: int = Field(10, ge=1)  # write the tip trajectory of every k-th episode
     log_every: int = Field(100, ge=1)  # updates averaged into one TensorBoard point of the loss terms
     threads: int = Field(1, ge=1)  # torch intra-op threads (two collapse on a busy 2-core CPU)
-    env_id: str = "gwtool/Guidewire-v0"
-    env: dict[str, Any] = Field(default_factory=dict)  # gwtool.env.EnvConfig overrides (or kwargs of env_id)
-    agent: dict[str, Any] = Field(default_factory=dict)  # gwtool.agent.AgentConfig overrides
+    agent: AgentConfig = Field(default_factory=AgentConfig)
     gwtool_version: str | None = None  # written by the run (config.yaml), informational
+
+    @model_validator(mode="before")
+    @classmethod
+    def _planned_agent(cls, data: Any) -> Any:
+        """Agent settings the file does not give: the run's seed and beta over the run's planned steps."""
+        if not isinstance(data, dict) or isinstance(data.get("agent"), AgentConfig):
+            return data
+        agent = dict(data.get("agent") or {})
+        unknown = sorted(set(agent) - {f.name for f in dataclasses.fields(AgentConfig)})
+        if unknown:
+            raise ValueError(f"field 'agent.{unknown[0]}': unknown agent setting "
+                             f"(known: {', '.join(f.name for f in dataclasses.fields(AgentConfig))})")
+        fill = data.get("fill") or {}
+        fill_steps = fill.steps if isinstance(fill, FillConfig) else fill.get("steps", FillConfig().steps)
+        episodes = data.get("episodes", cls.model_fields["episodes"].default)
+        agent.setdefault("seed", data.get("seed", 0))
+        if isinstance(fill_steps, int) and isinstance(episodes, int):
+            agent.setdefault("beta_steps", fill_steps + PLANNED_STEPS_PER_EPISODE * episodes)
+        return {**data, "agent": agent}
 
     @model_validator(mode="after")
     def _consistency(self) -> "RunConfig":
@@ -84,22 +142,25 @@ class RunConfig(BaseModel):
             raise ValueError(f"fill method '{self.fill.method}' acts with a transferred policy and needs init")
         return self
 
-    @property
-    def guidewire(self) -> bool:
-        """True when the environment is GuidewireEnv (phantom, stage and targets apply)."""
-        return self.env_id == "gwtool/Guidewire-v0"
-
     def to_dict(self) -> dict[str, Any]:
-        """Plain, YAML-ready dict."""
-        return self.model_dump(mode="json")
+        """Plain, YAML-ready dict in config.yaml's order (the run's identity first, env and agent settings last)."""
+        data = self.model_dump(mode="json")
+        return {k: data[k] for k in sorted(data, key=lambda k: _YAML_ORDER.index(k) if k in _YAML_ORDER else 99)}
 
 
-def validate_config(data: dict[str, Any], source: object | None = None) -> RunConfig:
-    """Validate a dict into a RunConfig; errors name `source` and every offending field."""
+_YAML_ORDER = ("model", "preset", "phantom", "stage", "targets", "episodes", "seed", "fill", "init", "reset_head", "demos",
+               "checkpoint_every", "trajectory_every", "log_every", "threads", "env_id", "env", "agent", "gwtool_version")
+
+
+def validate_config(data: dict[str, Any], source: object | None = None, kind: type[TaskConfig] = RunConfig,
+                    what: str = "run config"):
+    """Validate a dict into a RunConfig (or another `kind` of config); errors name `source` and every bad field."""
     try:
-        return RunConfig.model_validate(data)
+        return kind.model_validate(data)
     except ValidationError as exc:
-        raise GwtoolError(f"invalid run config: {validation_message(exc)}", source) from None
+        raise GwtoolError(f"invalid {what}: {validation_message(exc)}", source) from None
+    except GwtoolError as exc:  # AgentConfig's own consistency checks
+        raise GwtoolError(f"invalid {what}: field 'agent': {exc}", source) from None
 
 
 def read_yaml(path: str | Path) -> dict[str, Any]:

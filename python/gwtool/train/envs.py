@@ -7,12 +7,15 @@ a resumed run needs no stored environment RNG.
 
 from __future__ import annotations
 
+import importlib
 from typing import Any, Callable
 
+import gymnasium as gym
 import numpy as np
 
+import gwtool.env  # noqa: F401  (registers gwtool/Guidewire-v0)
 from gwtool.errors import GwtoolError
-from gwtool.train.config import RunConfig
+from gwtool.train.config import TaskConfig
 
 OBS_SHAPE = (4, 84, 84)
 N_ACTIONS = 3
@@ -24,33 +27,24 @@ def episode_seed(run_seed: int, phase: str, index: int) -> int:
     return int(np.random.SeedSequence([int(run_seed) & 0xFFFFFFFF, _PHASES[phase], int(index)]).generate_state(1)[0])
 
 
-def make_env(cfg: RunConfig) -> Any:
-    """Build the run's environment: GuidewireEnv gets phantom, stage, targets and EnvConfig overrides;
-    another env_id ("module:Class" or a registered Gymnasium id) gets `cfg.env` as keyword arguments."""
-    import gymnasium as gym
-
+def make_env(cfg: TaskConfig) -> Any:
+    """Build the task's environment: GuidewireEnv with phantom, stage, targets, seed and the EnvConfig;
+    another env_id ("module:Class" or a registered Gymnasium id) with env.max_steps as its step limit."""
     if cfg.guidewire:
-        import gwtool.env  # noqa: F401  (registers gwtool/Guidewire-v0)
-
-        kwargs: dict[str, Any] = dict(phantom=cfg.phantom, stage=cfg.stage, targets=cfg.targets,
-                                      max_steps=cfg.max_steps, seed=cfg.seed, config=dict(cfg.env) or None)
+        kwargs: dict[str, Any] = dict(phantom=cfg.phantom, stage=cfg.stage, targets=cfg.targets, seed=cfg.seed,
+                                      config=cfg.env)  # GuidewireEnv ends its episodes at env.max_steps itself
     else:
-        kwargs = dict(cfg.env)
+        kwargs = {"max_episode_steps": cfg.max_steps}
     if ":" in cfg.env_id:
-        import importlib
-
         module, _, name = cfg.env_id.partition(":")
         try:
             env_class = getattr(importlib.import_module(module), name)
         except (ImportError, AttributeError) as exc:
             raise GwtoolError(f"cannot find environment class {cfg.env_id!r}: {exc}") from None
-        env = env_class(**kwargs)
-        if not cfg.guidewire:
-            env = gym.wrappers.TimeLimit(env, cfg.max_steps)
+        env = gym.wrappers.TimeLimit(env_class(), cfg.max_steps)
     else:
-        limit = {} if cfg.guidewire else {"max_episode_steps": cfg.max_steps}  # GuidewireEnv ends at max_steps itself
         try:
-            env = gym.make(cfg.env_id, **kwargs, **limit)
+            env = gym.make(cfg.env_id, **kwargs)
         except gym.error.Error as exc:
             raise GwtoolError(f"cannot make environment {cfg.env_id!r}: {exc}") from None
     check_spaces(env, cfg.env_id)

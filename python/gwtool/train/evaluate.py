@@ -11,7 +11,7 @@ from typing import Any
 import numpy as np
 
 from gwtool.fileio import atomic_write_text
-from gwtool.train.config import RunConfig
+from gwtool.train.config import TaskConfig
 from gwtool.train.envs import episode_seed, make_env, tip_zone
 from gwtool.train.progress import RunProgress
 from gwtool.rollout import rollout
@@ -52,18 +52,16 @@ def summarise(rows: list[dict[str, Any]], model: str, phantom: str, stage: str) 
                        float(op.mean()), sd(op), per_target)
 
 
-def evaluate(model: str | Path, out: str | Path, phantom: str = "lad2d", stage: str = "proximal",
-             episodes: int = 100, seed: int = 0, targets: list[str] | None = None,
-             env_id: str = "gwtool/Guidewire-v0", env: dict[str, Any] | None = None, max_steps: int = 500,
+def evaluate(model: str | Path, out: str | Path, task: TaskConfig | None = None, episodes: int = 100,
              progress: bool = True) -> EvalSummary:
-    """Run `episodes` greedy episodes of model.pt on a stage and write OUT/episodes.csv and OUT/summary.json."""
+    """Run `episodes` greedy episodes of model.pt on a task (default: lad2d's proximal stage, seed 0) and
+    write OUT/episodes.csv, OUT/trajectories/ and OUT/summary.json."""
     import torch
 
     from gwtool.train.agent_io import load_model, phantom_identity
 
     torch.set_num_threads(1)
-    cfg = RunConfig(phantom=phantom, stage=stage, targets=targets, seed=seed, env_id=env_id, env=env or {},
-                    max_steps=max_steps)
+    cfg = task or TaskConfig()
     environment = make_env(cfg)
     ph_id, ph_hash = phantom_identity(getattr(environment.unwrapped, "phantom", None), cfg)
     agent, meta = load_model(model, ph_id, ph_hash)
@@ -75,7 +73,7 @@ def evaluate(model: str | Path, out: str | Path, phantom: str = "lad2d", stage: 
         task = bar.add("eval", episodes, 0)
         for number in range(1, episodes + 1):
             t0 = time.perf_counter()
-            rec = rollout(environment, lambda obs, info: agent.act_greedy(obs), seed=episode_seed(seed, "eval", number),
+            rec = rollout(environment, lambda obs, info: agent.act_greedy(obs), seed=episode_seed(cfg.seed, "eval", number),
                           zone_of=zone_of)
             rows.append(rec.row(number, time.perf_counter() - t0))
             traj = rec.trajectory()
@@ -85,6 +83,6 @@ def evaluate(model: str | Path, out: str | Path, phantom: str = "lad2d", stage: 
     environment.close()
     log.rows = rows
     log.flush()
-    summary = summarise(rows, str(meta.get("model", Path(model).stem)), ph_id, stage)
+    summary = summarise(rows, str(meta.get("model", Path(model).stem)), ph_id, cfg.stage)
     atomic_write_text(out / "summary.json", json.dumps({**asdict(summary), "model_path": str(model)}, indent=2))
     return summary

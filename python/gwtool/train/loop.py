@@ -40,7 +40,6 @@ from gwtool.runs import EpisodeLog, RunFolder, write_trajectory
 CHECKPOINT_FORMAT = "gwtool-train-state"
 CHECKPOINT_VERSION = 1
 SUCCESS_WINDOW = 100  # moving success rate over the last 100 episodes (Table 2's thresholds)
-PLANNED_STEPS_PER_EPISODE = 150  # beta anneals over episodes x this (paper P2: ~165 early, ~63 late)
 
 
 class _Interrupted(Exception):
@@ -120,13 +119,10 @@ class Trainer:
             self.counters.phase = "pretrain"
 
     def resolved_config(self) -> RunConfig:
-        """The config with every environment setting spelled out and the gwtool version (for config.yaml)."""
+        """The config with the environment's targets spelled out and the gwtool version (for config.yaml)."""
         from gwtool import __version__
 
         update: dict[str, Any] = {"gwtool_version": __version__}
-        env_config = getattr(self.env.unwrapped, "config", None)
-        if self.cfg.guidewire and env_config is not None and hasattr(env_config, "__dataclass_fields__"):
-            update["env"] = asdict(env_config)
         names = getattr(self.env.unwrapped, "target_names", None)
         if self.cfg.guidewire and names:
             update["targets"] = list(names)
@@ -385,9 +381,6 @@ def train(cfg: RunConfig | None, out: str | Path, resume: bool = False, episodes
     else:
         if cfg is None:
             raise GwtoolError("train() needs a config for a new run")
-        from gwtool.train.agent_io import resolve_agent_config
-
-        cfg = cfg.model_copy(update={"agent": resolve_agent_config(cfg).to_dict()})
         folder.check_new()
         trainer = Trainer(cfg, folder, progress=progress)  # validates env, agent, --init before writing anything
         trainer.cfg = cfg = trainer.resolved_config()
