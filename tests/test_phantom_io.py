@@ -219,12 +219,12 @@ def test_disconnected_trees_keep_the_entry_tree_and_warn(tmp_path, monkeypatch, 
 def _bad_yaml_cases(folder):
     base = (folder / "phantom.yaml").read_text()
     data = yaml.safe_load(base)
-    cases = {"not-yaml": ("name: [unclosed\n", "malformed YAML at line 2"),
-             "not-mapping": ("- 1\n- 2\n", "phantom.yaml is not a mapping")}
+    cases = {"not-yaml": ("name: [unclosed\n", "not valid YAML"),
+             "not-mapping": ("- 1\n- 2\n", "must be a mapping")}
     d = dict(data, mm_per_px="wide")
-    cases["bad-type"] = (yaml.safe_dump(d), "field 'mm_per_px': Input should be a valid number")
+    cases["bad-type"] = (yaml.safe_dump(d), "invalid field mm_per_px")
     d = dict(data, colour="red")
-    cases["unknown-key"] = (yaml.safe_dump(d), "field 'colour': Extra inputs are not permitted")
+    cases["unknown-key"] = (yaml.safe_dump(d), "invalid field colour")
     d = dict(data, stages={"proximal": ["nowhere"]})
     cases["unknown-target"] = (yaml.safe_dump(d), "unknown target(s) nowhere")
     d = dict(data, params=dict(data["params"], zone_fractions=[0.8, 0.2]))

@@ -75,11 +75,11 @@ def test_yaml_round_trip(tmp_path):
 @pytest.mark.parametrize(
     "text, message",
     [
-        ("episodes: 0\n", "field 'episodes': Input should be greater than or equal to 1"),
-        ("stage: apical\n", "field 'stage'"),
-        ("fill: {wra: [0.5, 0.5, 0.5]}\n", "field 'fill.wra': must be three non-negative probabilities summing to 1"),
-        ("fill: {method: random}\n", "field 'fill.method'"),
-        ("epsiodes: 10\n", "field 'epsiodes': Extra inputs are not permitted"),
+        ("episodes: 0\n", "invalid field episodes: Input should be greater than or equal to 1"),
+        ("stage: apical\n", "invalid field stage"),
+        ("fill: {wra: [0.5, 0.5, 0.5]}\n", "invalid field fill.wra: must be three non-negative probabilities summing to 1"),
+        ("fill: {method: random}\n", "invalid field fill.method"),
+        ("epsiodes: 10\n", "invalid field epsiodes: Extra inputs are not permitted"),
         ("reset_head: true\n", "reset_head needs init"),
         ("fill: {method: mixed, policy_zones: [proximal]}\n", "needs init"),
         ("- a\n- b\n", "config is not a mapping"),
@@ -100,11 +100,11 @@ def test_missing_config_file(tmp_path):
 
 
 def test_unknown_agent_setting_named():
-    with pytest.raises(GwtoolError, match="c.yaml: invalid run config: field 'agent.hiden': unknown agent setting"):
+    with pytest.raises(GwtoolError, match="c.yaml: invalid field agent.hiden: unknown agent setting"):
         validate_config({"agent": {"hiden": 64}}, "c.yaml")
-    with pytest.raises(GwtoolError, match="field 'agent.hidden': Input should be a valid integer"):
+    with pytest.raises(GwtoolError, match="invalid field agent.hidden: Input should be a valid integer"):
         validate_config({"agent": {"hidden": "wide"}}, "c.yaml")
-    with pytest.raises(GwtoolError, match="field 'agent': invalid agent config: v_min must be below v_max"):
+    with pytest.raises(GwtoolError, match="invalid field agent: invalid agent config: v_min must be below v_max"):
         validate_config({"agent": {"v_min": 1.0}}, "c.yaml")
 
 
@@ -127,7 +127,7 @@ def test_one_nested_typed_config():
     assert (cfg.env.max_steps, cfg.max_steps, cfg.env.wire.command_duration_s, cfg.env.step_reward) == (20, 20, 0.2, -0.01)
     assert "max_steps" not in cfg.to_dict() and cfg.to_dict()["env"]["wire"]["command_duration_s"] == 0.2
     assert validate_config(cfg.to_dict()) == cfg
-    with pytest.raises(GwtoolError, match="field 'env.wire.substepz': Unexpected keyword argument"):
+    with pytest.raises(GwtoolError, match="invalid field env.wire.substepz: Unexpected keyword argument"):
         validate_config({"env": {"wire": {"substepz": 2}}})
 
 

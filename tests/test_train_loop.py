@@ -285,7 +285,7 @@ def test_checkpoint_mismatch_exits_2_through_cli(tmp_path):
     bad = tmp_path / "bad.yaml"
     bad.write_text("episodes: many\n")
     res = CliRunner().invoke(app, ["train", "--config", str(bad)])
-    assert res.exit_code == 2 and "field 'episodes'" in res.output and str(bad) in res.output
+    assert res.exit_code == 2 and "invalid field episodes" in res.output and str(bad) in res.output
 
 
 def test_finished_run_extended_by_resume(tmp_path):

@@ -23,13 +23,11 @@ def _error(data):
     return err.value
 
 
-def test_validation_message_one_line_names_fields():
-    msg = validation_message(_error({"a": "x", "b": "y"}))
-    assert msg == ("field 'a': Input should be a valid integer, unable to parse string as an integer; "
-                   "field 'b': Input should be a valid number, unable to parse string as a number")
-    assert validation_message(_error({"a": "x"}), "agent").startswith("field 'agent.a': ")
+def test_validation_message_one_line_names_the_field():
+    assert validation_message(_error({"a": "x"})) == (
+        "invalid field a: Input should be a valid integer, unable to parse string as an integer")
     many = validation_message(_error({"a": "x", "b": "y", "c": 1, "d": "maybe", "e": 1}))
-    assert many.endswith(" (and 2 more)") and "\n" not in many
+    assert many.startswith("invalid field a: ") and many.endswith(" (5 errors)") and "\n" not in many
 
 
 def test_yaml_is_parsed_safely(tmp_path):

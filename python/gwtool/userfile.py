@@ -1,7 +1,8 @@
-"""Files a user edits (run configs, phantom.yaml): parsed safely, errors on one line naming file and field.
+"""Run configs a user edits: YAML parsed safely, errors on one line naming the file and the field.
 
-`parse_yaml` is the one place gwtool parses YAML; `validation_message` the one place a pydantic
-error becomes the "field 'a.b': problem" text of a GwtoolError.
+`parse_yaml` is the one call of the YAML parser for run configs and run folders' config.yaml, and
+`validation_message` turns a pydantic error into the "invalid field a.b: problem" text of a GwtoolError
+(the phrasing of gwtool.yamlio, which phantom.yaml and demonstration files go through).
 """
 
 from __future__ import annotations
@@ -16,7 +17,6 @@ from gwtool.errors import GwtoolError
 
 # yaml.safe_load's loader, with the C parser where PyYAML has it (phantom.yaml holds ~10^4 numbers: ~5x faster)
 _SAFE_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
-_SHOWN_ERRORS = 3  # a file with many bad fields: name the first few, count the rest
 
 
 def parse_yaml(text: str) -> Any:
@@ -52,14 +52,11 @@ def read_yaml_mapping(path: str | Path, what: str = "file") -> dict[str, Any]:
     return parse_yaml_mapping(text, path, what)
 
 
-def validation_message(exc: ValidationError, within: str | None = None) -> str:
-    """A pydantic error on one line: "field 'a.b': problem; field 'c': problem (and 2 more)"; field names
-    are prefixed with `within` ("agent" -> 'agent.hidden') when the validated data was part of a larger file."""
-    errors = exc.errors()
-    parts = []
-    for err in errors[:_SHOWN_ERRORS]:
-        loc = ".".join(str(p) for p in ((within,) if within else ()) + tuple(err["loc"]))
-        msg = err["msg"].removeprefix("Value error, ").removeprefix("Assertion failed, ")
-        parts.append(f"field '{loc}': {msg}" if loc else msg)
-    more = f" (and {len(errors) - _SHOWN_ERRORS} more)" if len(errors) > _SHOWN_ERRORS else ""
-    return "; ".join(parts) + more
+def validation_message(exc: ValidationError) -> str:
+    """The first pydantic error on one line, "invalid field a.b: problem (3 errors)" (a check of the whole
+    model, with no field, gives its problem alone)."""
+    err = exc.errors()[0]
+    loc = ".".join(str(p) for p in err["loc"])
+    msg = err["msg"].removeprefix("Value error, ").removeprefix("Assertion failed, ")
+    more = f" ({exc.error_count()} errors)" if exc.error_count() > 1 else ""
+    return (f"invalid field {loc}: {msg}" if loc else msg) + more

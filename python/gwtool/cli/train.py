@@ -107,8 +107,8 @@ def register(app: typer.Typer, phantom_app: typer.Typer | None = None, demo_app:
         from gwtool.train.config import TaskConfig, validate_config
         from gwtool.train.evaluate import evaluate
 
-        task = validate_config({"phantom": phantom, "stage": stage, "seed": seed, "max_steps": max_steps}, None,
-                               TaskConfig, "options")
+        task = validate_config({"phantom": phantom, "stage": stage, "seed": seed, "max_steps": max_steps},
+                               kind=TaskConfig)
         out = out or model.parent / f"eval-{stage}"
         summary = evaluate(model, out, task, episodes=episodes, progress=progress)
         typer.echo(summary.text())

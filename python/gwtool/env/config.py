@@ -125,7 +125,7 @@ class EnvConfig:
         try:
             return _ADAPTER.validate_python(values)
         except ValidationError as exc:
-            raise GwtoolError(f"invalid environment settings: {validation_message(exc)}", source) from None
+            raise GwtoolError(validation_message(exc), source) from None
 
     def replace(self, **changes: Any) -> "EnvConfig":
         """A copy with some fields changed (validated)."""

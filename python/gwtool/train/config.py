@@ -124,7 +124,7 @@ class RunConfig(TaskConfig):
         agent = dict(data.get("agent") or {})
         unknown = sorted(set(agent) - {f.name for f in dataclasses.fields(AgentConfig)})
         if unknown:
-            raise ValueError(f"field 'agent.{unknown[0]}': unknown agent setting "
+            raise ValueError(f"invalid field agent.{unknown[0]}: unknown agent setting "
                              f"(known: {', '.join(f.name for f in dataclasses.fields(AgentConfig))})")
         fill = data.get("fill") or {}
         fill_steps = fill.steps if isinstance(fill, FillConfig) else fill.get("steps", FillConfig().steps)
@@ -152,15 +152,14 @@ _YAML_ORDER = ("model", "preset", "phantom", "stage", "targets", "episodes", "se
                "checkpoint_every", "trajectory_every", "log_every", "threads", "env_id", "env", "agent", "gwtool_version")
 
 
-def validate_config(data: dict[str, Any], source: object | None = None, kind: type[TaskConfig] = RunConfig,
-                    what: str = "run config"):
-    """Validate a dict into a RunConfig (or another `kind` of config); errors name `source` and every bad field."""
+def validate_config(data: dict[str, Any], source: object | None = None, kind: type[TaskConfig] = RunConfig):
+    """Validate a dict into a RunConfig (or another `kind` of config); errors name `source` and the bad field."""
     try:
         return kind.model_validate(data)
     except ValidationError as exc:
-        raise GwtoolError(f"invalid {what}: {validation_message(exc)}", source) from None
+        raise GwtoolError(validation_message(exc), source) from None
     except GwtoolError as exc:  # AgentConfig's own consistency checks
-        raise GwtoolError(f"invalid {what}: field 'agent': {exc}", source) from None
+        raise GwtoolError(f"invalid field agent: {exc}", source) from None
 
 
 def read_yaml(path: str | Path) -> dict[str, Any]:
