@@ -1,11 +1,12 @@
-"""gwtool.polyline against polylines of known length: an L shape, a circle, a straight line in 3D."""
+"""gwtool.polyline (and the generators' spline) against polylines of known length: an L shape, a circle in 3D."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from gwtool.polyline import arc_length, points_at, resample_even, resample_from_start, spline_through
+from gwtool.phantom.generate import spline_through
+from gwtool.polyline import arc_length, points_at, resample_even, resample_from_start
 
 L_SHAPE = np.array([[0.0, 0.0], [3.0, 0.0], [3.0, 4.0]])  # 3 along x, then 4 along y: length 7
 

@@ -7,9 +7,6 @@ densely enough that chords and arcs agree); every dimension is interpolated inde
 from __future__ import annotations
 
 import numpy as np
-from scipy.interpolate import splev, splprep
-
-SPLINE_SAMPLES = 20_000  # dense evaluation of a spline before resampling it by arc length
 
 
 def arc_length(points: np.ndarray) -> np.ndarray:
@@ -39,11 +36,3 @@ def resample_from_start(points: np.ndarray, step: float, include_end: bool = Fal
     p = np.asarray(points, dtype=float)
     arc = arc_length(p)
     return points_at(p, np.arange(0.0, arc[-1] + (1e-9 if include_end else 0.0), step), arc)
-
-
-def spline_through(control: np.ndarray, step: float) -> np.ndarray:
-    """Interpolating cubic spline (quadratic/linear for fewer points) through control points, every `step`."""
-    ctrl = np.asarray(control, dtype=float)
-    tck, _ = splprep(ctrl.T, s=0.0, k=min(3, len(ctrl) - 1))
-    dense = np.column_stack(splev(np.linspace(0, 1, SPLINE_SAMPLES), tck))
-    return resample_from_start(dense, step)

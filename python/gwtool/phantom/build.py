@@ -7,6 +7,7 @@ import numpy as np
 from gwtool.errors import GwtoolError
 from gwtool.phantom import schema as S
 from gwtool.phantom.graph import GraphParams, centreline_graph, radius_field, split_at
+from gwtool.phantom.persist import sync_doc
 from gwtool.phantom.targets import TargetParams, default_stages, default_target_positions, make_target
 from gwtool.phantom.vessels import direction_along, find_entry, nearest_end, orient_tree, vessel_polyline
 from gwtool.phantom.zones import default_zones
@@ -21,10 +22,10 @@ def catheter_path(entry: np.ndarray, direction: np.ndarray, length_px: float, st
     return entry[None, :] - s[:, None] * direction[None, :]
 
 
-def build_phantom(mask: np.ndarray, doc: S.PhantomDoc, image: np.ndarray | None = None, path: object = None):
-    """Graph, entry, vessels, catheter, zones, targets (kept names/positions from `doc`), stages."""
-    from gwtool.phantom.phantom import Phantom
-
+def build_phantom(cls: type, mask: np.ndarray, doc: S.PhantomDoc, image: np.ndarray | None = None,
+                  path: object = None):
+    """Graph, entry, vessels, catheter, zones, targets (kept names/positions from `doc`), stages: a phantom of
+    class `cls` (gwtool.phantom.Phantom)."""
     mask = np.asarray(mask, bool)
     if mask.sum() == 0:
         raise GwtoolError("no vessel found (empty lumen mask)", path)
@@ -73,12 +74,10 @@ def build_phantom(mask: np.ndarray, doc: S.PhantomDoc, image: np.ndarray | None 
             raise GwtoolError(f"stage {stage!r} names unknown target(s) {', '.join(missing)}", path)
     new_doc = doc.model_copy(deep=True)
     new_doc.entry_px = (float(e_xy[0]), float(e_xy[1]))
-    ph = Phantom(id=doc.name, mask=mask, mm_per_px=doc.mm_per_px, depth_mm=doc.depth_mm, entry_px=e_xy.copy(),
+    ph = cls(id=doc.name, mask=mask, mm_per_px=doc.mm_per_px, depth_mm=doc.depth_mm, entry_px=e_xy.copy(),
                  entry_direction=direction, catheter_path_px=cath,
                  catheter_inner_diameter_mm=doc.catheter.inner_diameter_mm, graph=t, vessels=vessels,
                  zones=zones, targets=targets, stages=stages, doc=new_doc, image=image, warnings=warnings, notes=notes)
-    from gwtool.phantom.persist import sync_doc
-
     sync_doc(ph)
     return ph
 

@@ -10,9 +10,12 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+import cv2
 import numpy as np
 
-from gwtool.polyline import arc_length, spline_through
+from scipy.interpolate import splev, splprep
+
+from gwtool.polyline import arc_length, resample_from_start
 
 
 @dataclass
@@ -71,6 +74,14 @@ def _offset(spec: VesselSpec, s: np.ndarray) -> np.ndarray:
     return off
 
 
+def spline_through(control: np.ndarray, step: float) -> np.ndarray:
+    """Interpolating cubic spline (quadratic/linear for fewer points) through control points, every `step`."""
+    ctrl = np.asarray(control, dtype=float)
+    tck, _ = splprep(ctrl.T, s=0.0, k=min(3, len(ctrl) - 1))
+    dense = np.column_stack(splev(np.linspace(0, 1, 20_000), tck))
+    return resample_from_start(dense, step)
+
+
 def _right_normal(points: np.ndarray) -> np.ndarray:
     t = np.gradient(points, axis=0)
     t /= np.linalg.norm(t, axis=1, keepdims=True)
@@ -106,8 +117,6 @@ def sample_tree(specs: list[VesselSpec], step_mm: float = 0.02) -> dict[str, Ves
 def rasterise(tree: dict[str, VesselCentreline], shape: tuple[int, int], mm_per_px: float,
               supersample: int = 1) -> np.ndarray:
     """Lumen mask (H*ss, W*ss) uint8 {0, 1}: the union of discs of the local diameter along each centreline."""
-    import cv2
-
     h, w = shape[0] * supersample, shape[1] * supersample
     img = np.zeros((h, w), np.uint8)
     shift = 4

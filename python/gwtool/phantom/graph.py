@@ -12,7 +12,12 @@ from dataclasses import dataclass
 
 import networkx as nx
 import numpy as np
+import skan
+from scipy import ndimage as ndi
+from scipy.ndimage import gaussian_filter1d
+from skimage.morphology import skeletonize
 
+from gwtool.phantom.vessels import oriented_polyline
 from gwtool.polyline import resample_even
 
 
@@ -28,21 +33,11 @@ class GraphParams:
 
 def radius_field(mask: np.ndarray) -> np.ndarray:
     """Inscribed radius (px) at every lumen pixel: Euclidean distance to the wall minus half a pixel."""
-    from scipy import ndimage as ndi
-
     return np.maximum(ndi.distance_transform_edt(mask) - 0.5, 0.0)
 
 
 def _sample(field: np.ndarray, xy: np.ndarray) -> np.ndarray:
-    from scipy import ndimage as ndi
-
     return ndi.map_coordinates(field, [xy[:, 1], xy[:, 0]], order=1, mode="nearest")
-
-
-def oriented_polyline(g: nx.Graph, u, v) -> np.ndarray:
-    """Polyline of edge (u, v) running from u to v."""
-    d = g.edges[u, v]
-    return d["polyline"] if d["start"] == u else d["polyline"][::-1]
 
 
 def _add_edge(g: nx.Graph, u, v, poly: np.ndarray) -> None:
@@ -85,10 +80,6 @@ def _length(poly: np.ndarray) -> float:
 def centreline_graph(mask: np.ndarray, radius: np.ndarray | None = None, params: GraphParams | None = None,
                      protect_xy: np.ndarray | None = None) -> nx.Graph:
     """Undirected centreline graph of `mask`; an end node near `protect_xy` (the entry) is never pruned."""
-    import skan
-    from scipy.ndimage import gaussian_filter1d
-    from skimage.morphology import skeletonize
-
     p = params or GraphParams()
     radius = radius_field(mask) if radius is None else radius
     skel = skeletonize(mask)

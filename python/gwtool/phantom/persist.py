@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+import hashlib
 import os
 import shutil
 import tempfile
 from pathlib import Path
 
+import cv2
 import networkx as nx
 import numpy as np
 import yaml
@@ -14,9 +16,10 @@ from pydantic import ValidationError
 
 from gwtool.errors import GwtoolError
 from gwtool.phantom import schema as S
-from gwtool.phantom.targets import Target
+from gwtool.phantom.targets import Target, snap
 from gwtool.phantom.vessels import Vessel
-from gwtool.userfile import parse_yaml_mapping, validation_message
+
+_Loader = getattr(yaml, "CSafeLoader", yaml.SafeLoader)  # libyaml: phantom.yaml holds ~10^4 numbers
 
 HEADER = ("# gwtool phantom, format version 1 (documented in gwtool/phantom/schema.py).\n"
           "# Edit name, mm_per_px, depth_mm, entry_px, catheter, params, zones, target names/positions\n"
@@ -69,16 +72,28 @@ def dump_yaml(doc: S.PhantomDoc) -> str:
 
 def parse_doc(text: str, path: object) -> S.PhantomDoc:
     """Validate phantom.yaml text; errors name the file and the first bad field on one line."""
-    data = parse_yaml_mapping(text, path, "phantom.yaml")
+    try:
+        data = yaml.load(text, Loader=_Loader)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f" at line {mark.line + 1}" if mark is not None else ""
+        raise GwtoolError(f"not valid YAML{where}: {getattr(exc, 'problem', exc)}", path) from None
+    if not isinstance(data, dict):
+        raise GwtoolError("phantom.yaml must be a mapping of fields", path)
     try:
         return S.PhantomDoc.model_validate(data)
     except ValidationError as exc:
-        raise GwtoolError(f"invalid phantom.yaml: {validation_message(exc)}", path) from None
+        err = exc.errors()[0]
+        loc = ".".join(str(x) for x in err["loc"]) or "(top)"
+        raise GwtoolError(f"invalid field {loc}: {err['msg']} ({exc.error_count()} error(s))", path) from None
+
+
+def content_hash(yaml_bytes: bytes, mask_bytes: bytes) -> str:
+    """Short content hash of a phantom (phantom.yaml + mask.png)."""
+    return hashlib.sha256(yaml_bytes + b"\0" + mask_bytes).hexdigest()[:16]
 
 
 def _read_mask(path: Path) -> np.ndarray:
-    import cv2
-
     if not path.is_file():
         raise GwtoolError("mask file missing", path)
     m = cv2.imread(str(path), cv2.IMREAD_GRAYSCALE)
@@ -87,10 +102,9 @@ def _read_mask(path: Path) -> np.ndarray:
     return m > 127
 
 
-def phantom_from_doc(doc: S.PhantomDoc, mask: np.ndarray, folder: Path | None):
-    """Rebuild the in-memory Phantom from a complete (derived fields present) document."""
-    from gwtool.phantom.phantom import Phantom
-
+def phantom_from_doc(cls: type, doc: S.PhantomDoc, mask: np.ndarray, folder: Path | None):
+    """The in-memory phantom (of class `cls`, gwtool.phantom.Phantom) from a complete document (derived
+    fields present)."""
     if doc.graph is None or doc.targets is None or doc.catheter.path_px is None or doc.entry_px is None:
         raise GwtoolError("phantom.yaml lacks derived fields (graph/targets/catheter); run `gwtool phantom build`",
                           folder)
@@ -103,8 +117,6 @@ def phantom_from_doc(doc: S.PhantomDoc, mask: np.ndarray, folder: Path | None):
     vessels = [Vessel(v.id, [tuple(x) for x in v.edges], v.parent, v.origin, v.length_px, v.mean_radius_px)
                for v in doc.graph.vessels]
     p = doc.params
-    from gwtool.phantom.targets import snap
-
     targets = {}
     for name, td in doc.targets.items():
         if td.path_px is None or td.subgoals_px is None or td.terminals_px is None or td.zone is None:
@@ -124,7 +136,7 @@ def phantom_from_doc(doc: S.PhantomDoc, mask: np.ndarray, folder: Path | None):
         missing = [n for n in names if n not in targets]
         if missing:
             raise GwtoolError(f"stage {stage!r} names unknown target(s) {', '.join(missing)}", folder)
-    return Phantom(id=doc.name, mask=mask, mm_per_px=doc.mm_per_px, depth_mm=doc.depth_mm,
+    return cls(id=doc.name, mask=mask, mm_per_px=doc.mm_per_px, depth_mm=doc.depth_mm,
                    entry_px=np.array(doc.entry_px, float), entry_direction=np.array(doc.entry_direction or (1, 0), float),
                    catheter_path_px=np.array(doc.catheter.path_px, float),
                    catheter_inner_diameter_mm=doc.catheter.inner_diameter_mm, graph=t, vessels=vessels,
@@ -132,10 +144,8 @@ def phantom_from_doc(doc: S.PhantomDoc, mask: np.ndarray, folder: Path | None):
                    doc=doc, folder=folder)
 
 
-def read_folder(folder: Path, rebuild: bool):
-    """Load (or rebuild from mask + editable fields) the phantom in `folder`."""
-    from gwtool.phantom.phantom import content_hash
-
+def read_source(folder: Path) -> tuple[S.PhantomDoc, np.ndarray, Path, str]:
+    """phantom.yaml (validated), the lumen mask, the yaml's path and the content hash of a phantom folder."""
     yml = folder / "phantom.yaml"
     if not folder.is_dir():
         raise GwtoolError("no such phantom (not a bundled name nor a folder)", folder)
@@ -149,22 +159,18 @@ def read_folder(folder: Path, rebuild: bool):
     doc = parse_doc(text, yml)
     mask_path = folder / doc.mask
     mask = _read_mask(mask_path)
-    if rebuild:
-        from gwtool.phantom.build import build_phantom
+    return doc, mask, yml, content_hash(text_b, mask_path.read_bytes())
 
-        for t in (doc.targets or {}).values():
-            t.path_px = t.subgoals_px = t.terminals_px = None
-        ph = build_phantom(mask, doc, path=yml)
-        ph.folder = folder
-    else:
-        ph = phantom_from_doc(doc, mask, folder)
-    ph.hash = content_hash(text_b, mask_path.read_bytes())
+
+def read_folder(cls: type, folder: Path):
+    """Load the phantom in `folder` as written (no recomputation), as an instance of `cls`."""
+    doc, mask, _, digest = read_source(folder)
+    ph = phantom_from_doc(cls, doc, mask, folder)
+    ph.hash = digest
     return ph
 
 
 def encode_png(img: np.ndarray) -> bytes:
-    import cv2
-
     ok, buf = cv2.imencode(".png", img)
     if not ok:
         raise GwtoolError("cannot encode PNG")
@@ -179,8 +185,6 @@ def check_output_folder(folder: Path) -> None:
 
 def write_folder(ph, folder: Path, extra_files: dict[str, bytes]) -> Path:
     """Write phantom.yaml + mask.png + extras into a temp folder, then move them into `folder`."""
-    from gwtool.phantom.phantom import content_hash
-
     sync_doc(ph)
     text = dump_yaml(ph.doc).encode("utf-8")
     mask_b = encode_png(ph.mask.astype(np.uint8) * 255)

@@ -7,7 +7,6 @@
 
 from __future__ import annotations
 
-import hashlib
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -17,6 +16,10 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from gwtool.phantom import schema as S
+from gwtool.phantom.bundled import resolve
+from gwtool.phantom.camera import Camera
+from gwtool.phantom.centreline_distance import CentrelineDistance
+from gwtool.phantom.persist import read_folder, read_source, write_folder
 from gwtool.phantom.targets import Target, main_distance
 from gwtool.phantom.zones import zone_of as zone_at_distance
 
@@ -64,8 +67,6 @@ class Phantom:
         """The perspective camera of a 3D phantom (gwtool.phantom.camera.Camera), None for 2D."""
         if self.doc.three_d is None:
             return None
-        from gwtool.phantom.camera import Camera
-
         return Camera.from_doc(self.doc.three_d.camera)
 
     @property
@@ -93,8 +94,6 @@ class Phantom:
     # ----- queries ------------------------------------------------------------------------
     def distance_to_goal_px(self, point_px, target: str | Target) -> float | np.ndarray:
         """Path distance (px) along the centreline from the centreline point nearest `point_px` to the target."""
-        from gwtool.phantom.centreline_distance import CentrelineDistance
-
         tg = self.targets[target] if isinstance(target, str) else target
         if self._distance is None:
             self._distance = CentrelineDistance(self.graph)
@@ -129,33 +128,35 @@ class Phantom:
         return float(self.vessels[0].length_px)
 
     # ----- construction -------------------------------------------------------------------
+    # The centreline pipeline (gwtool.phantom.build: skan, which compiles with numba, seconds to import) is
+    # imported by from_mask and build only, so loading a phantom as written stays fast.
     @classmethod
     def from_mask(cls, mask: np.ndarray, doc: S.PhantomDoc, image: np.ndarray | None = None,
                   path: object = None) -> "Phantom":
         """Run the centreline pipeline on `mask` with the editable settings of `doc`; derive the rest."""
         from gwtool.phantom.build import build_phantom
 
-        return build_phantom(mask, doc, image=image, path=path)
+        return build_phantom(cls, mask, doc, image=image, path=path)
 
     @classmethod
     def load(cls, name_or_dir: str | os.PathLike) -> "Phantom":
         """A bundled phantom by name, or a folder holding phantom.yaml (as written: no recomputation)."""
-        from gwtool.phantom.bundled import resolve
-        from gwtool.phantom.persist import read_folder
-
-        return read_folder(resolve(name_or_dir), rebuild=False)
+        return read_folder(cls, resolve(name_or_dir))
 
     @classmethod
     def build(cls, folder: str | os.PathLike) -> "Phantom":
         """Recompute the derived parts of a folder's phantom.yaml from its mask and editable fields."""
-        from gwtool.phantom.persist import read_folder
+        from gwtool.phantom.build import build_phantom
 
-        return read_folder(Path(folder), rebuild=True)
+        doc, mask, yml, digest = read_source(Path(folder))
+        for t in (doc.targets or {}).values():
+            t.path_px = t.subgoals_px = t.terminals_px = None
+        ph = build_phantom(cls, mask, doc, path=yml)
+        ph.folder, ph.hash = Path(folder), digest
+        return ph
 
     def save(self, folder: str | os.PathLike, extra_files: dict[str, bytes] | None = None) -> Path:
         """Write phantom.yaml, mask.png (and `extra_files`) into `folder` via a temporary folder."""
-        from gwtool.phantom.persist import write_folder
-
         return write_folder(self, Path(folder), extra_files or {})
 
     def summary_rows(self) -> list[tuple[str, str, str, str, str, str]]:
@@ -163,7 +164,3 @@ class Phantom:
         return [(n, t.zone, str(t.vessel), f"{t.path_length_px * self.mm_per_px:.1f}",
                  str(len(t.subgoals_px)), str(len(t.terminals_px))) for n, t in self.targets.items()]
 
-
-def content_hash(yaml_bytes: bytes, mask_bytes: bytes) -> str:
-    """Short content hash of a phantom (phantom.yaml + mask.png)."""
-    return hashlib.sha256(yaml_bytes + b"\0" + mask_bytes).hexdigest()[:16]

@@ -11,10 +11,13 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import cv2
 import numpy as np
 
 from gwtool.phantom.camera import Camera
-from gwtool.polyline import arc_length, spline_through
+from gwtool.phantom.render import coverage_from_supersampled
+from gwtool.phantom.generate import spline_through
+from gwtool.polyline import arc_length
 
 
 @dataclass
@@ -97,10 +100,6 @@ def zones_px(tubes: dict[str, Tube3D], cam: Camera, p: Rca3dParams | None = None
 
 def project_coverage(tubes: dict[str, Tube3D], cam: Camera, supersample: int = 4) -> np.ndarray:
     """Projected lumen coverage (H, W) in [0, 1]: each centreline sphere drawn with its perspective radius."""
-    import cv2
-
-    from gwtool.phantom.render import coverage_from_supersampled
-
     ss, shift = supersample, 4
     img = np.zeros((cam.height_px * ss, cam.width_px * ss), np.uint8)
     for t in tubes.values():

@@ -30,6 +30,12 @@ class Vessel:
     mean_radius_px: float
 
 
+def oriented_polyline(g: nx.Graph, u, v) -> np.ndarray:
+    """Polyline of edge (u, v) of the undirected skeleton graph, running from u to v."""
+    d = g.edges[u, v]
+    return d["polyline"] if d["start"] == u else d["polyline"][::-1]
+
+
 def direction_along(poly: np.ndarray, reach: float, from_end: bool = False) -> np.ndarray:
     """Unit direction over the first (or last) `reach` px of a polyline, pointing along it."""
     pts = poly[::-1] if from_end else poly
@@ -63,8 +69,6 @@ def find_entry(g: nx.Graph, shape: tuple[int, int]) -> int:
 
 def orient_tree(g: nx.Graph, entry: int) -> tuple[nx.DiGraph, list[Vessel], list[str]]:
     """Directed tree from `entry` (polylines oriented away from it), node `dist_px`, vessels; warnings."""
-    from gwtool.phantom.graph import oriented_polyline
-
     warnings = []
     comp = nx.node_connected_component(g, entry)
     sub = g.subgraph(comp)
