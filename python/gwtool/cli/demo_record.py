@@ -2,10 +2,18 @@
 
 from __future__ import annotations
 
+import time
+import webbrowser
 from pathlib import Path
 from typing import Optional
 
 import typer
+from rich.console import Console
+from rich.markup import escape
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+from rich.table import Table
+
+from gwtool.errors import GwtoolError
 
 
 def _split_targets(targets: str) -> list[str]:
@@ -26,17 +34,8 @@ def record(
     max_steps: int = typer.Option(500, help="Steps after which an episode ends unfinished (paper: 500)."),
 ) -> None:
     """Serve the recorder page, record episodes until every target has its quota or the operator finishes."""
-    import time
-    import webbrowser
-
-    from rich.console import Console
-    from rich.markup import escape
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
-
     from gwtool.recorder.server import RecorderServer, check_port, is_loopback
     from gwtool.recorder.session import EpisodeResult, RecordingSession
-
-    from gwtool.errors import GwtoolError
 
     console = Console()
     if not is_loopback(host) and not allow_remote:
@@ -89,9 +88,6 @@ def record(
 
 def list_demos(directory: Path = typer.Argument(..., help="Demonstration folder.")) -> None:
     """Summarise a demonstration folder: episodes per target, successes, steps mean ± sd."""
-    from rich.console import Console
-    from rich.table import Table
-
     from gwtool.recorder.listing import format_steps, summarise_folder
 
     summary = summarise_folder(directory)

@@ -6,6 +6,10 @@ from pathlib import Path
 from typing import Optional
 
 import typer
+from rich.console import Console
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+from gwtool.errors import GwtoolError
 
 
 def script(
@@ -18,13 +22,9 @@ def script(
     device: Optional[str] = typer.Option(None, help="Device preset name or YAML file (default: the bundled default wire)."),
 ) -> None:
     """Let the scripted expert perform episodes and write the successful ones as demonstration files."""
-    from rich.console import Console
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
-
     from gwtool.demo.format import episode_paths, load_episode, next_episode_path, save_episode
     from gwtool.env.env import GuidewireEnv, resolve_targets
     from gwtool.env.expert import run_expert_episode
-    from gwtool.errors import GwtoolError
 
     if episodes < 1:
         raise GwtoolError("--episodes must be at least 1")

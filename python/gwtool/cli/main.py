@@ -8,6 +8,8 @@ import sys
 
 import typer
 
+from gwtool.errors import GwtoolError
+
 app = typer.Typer(
     help="gwtool: train and evaluate RL agents that steer a coronary guidewire in the rodsim simulator.",
     no_args_is_help=True,
@@ -56,8 +58,6 @@ def _user_errors(callback):
 
     @functools.wraps(callback)
     def wrapper(*args, **kwargs):
-        from gwtool.errors import GwtoolError
-
         try:
             return callback(*args, **kwargs)
         except GwtoolError as exc:
@@ -73,8 +73,6 @@ _register_all()
 
 def main() -> None:
     """Entry point: typer handles usage errors (exit 2); user errors (GwtoolError) print one line and exit 2."""
-    from gwtool.errors import GwtoolError
-
     try:
         app()
     except GwtoolError as exc:

@@ -2,10 +2,16 @@
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 from typing import Optional
 
 import typer
+from rich.console import Console
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+from rich.table import Table
+
+from gwtool.fileio import atomic_write_bytes, atomic_write_text
 
 
 def navigate(
@@ -16,17 +22,11 @@ def navigate(
     device: Optional[str] = typer.Option(None, help="Device preset name or YAML file (default: the bundled default wire)."),
 ) -> None:
     """Drive the wire through the phantom with the scripted expert and picture the path it took."""
-    import json
-
     import cv2
-    from rich.console import Console
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
-    from rich.table import Table
 
     from gwtool.env.env import GuidewireEnv, resolve_targets
     from gwtool.env.expert import run_expert_episode
     from gwtool.env.render import path_picture
-    from gwtool.fileio import atomic_write_bytes, atomic_write_text
 
     console = Console()
     env = GuidewireEnv(phantom=phantom, stage=None, targets=target, device=device, seed=seed)

@@ -6,6 +6,9 @@ from pathlib import Path
 from typing import Optional
 
 import typer
+from rich.console import Console
+from rich.progress import Progress
+from rich.table import Table
 
 from gwtool.errors import GwtoolError
 
@@ -21,9 +24,6 @@ def _parse_xy(text: str | None, opt: str) -> tuple[float, float] | None:
 
 
 def _summary(ph, title: str) -> None:
-    from rich.console import Console
-    from rich.table import Table
-
     con = Console()
     tab = Table(title=title)
     for col in ("target", "zone", "vessel", "path (mm)", "subgoals", "terminals"):
@@ -55,7 +55,6 @@ def register(app: typer.Typer, phantom_app: typer.Typer, demo_app: typer.Typer, 
     ) -> None:
         """Segment IMAGE, build the centreline phantom and write DIR/phantom.yaml, mask.png, preview.png."""
         from gwtool.phantom import import_image
-        from rich.progress import Progress
 
         with Progress(transient=True) as prog:
             prog.add_task(f"importing {image.name}", total=None)
@@ -66,8 +65,6 @@ def register(app: typer.Typer, phantom_app: typer.Typer, demo_app: typer.Typer, 
     @phantom_app.command("build")
     def build_cmd(folder: Path = typer.Argument(..., help="phantom folder with phantom.yaml")) -> None:
         """Recompute graph, catheter, zones, targets' paths, subgoals and terminals after editing phantom.yaml."""
-        from rich.progress import Progress
-
         from gwtool.phantom import Phantom
         from gwtool.phantom.image_io import read_image
         from gwtool.phantom.preview import render_preview

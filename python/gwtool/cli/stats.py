@@ -8,6 +8,12 @@ from pathlib import Path
 from typing import List, Optional
 
 import typer
+from rich.console import Console
+from rich.progress import track
+from rich.table import Table
+
+from gwtool.errors import GwtoolError
+from gwtool.fileio import atomic_write_text
 
 
 class Metric(str, Enum):
@@ -30,9 +36,6 @@ class ZeroMethod(str, Enum):
 
 
 def _print_table(title: str, header: list[str], cells: list[list[str]]) -> None:
-    from rich.console import Console
-    from rich.table import Table
-
     table = Table(title=title, show_lines=False)
     for h in header:
         table.add_column(h, overflow="fold")
@@ -43,8 +46,6 @@ def _print_table(title: str, header: list[str], cells: list[list[str]]) -> None:
 
 def _out_dir(out: Path) -> Path:
     """The output folder, created if needed; a file in its place is a user error."""
-    from gwtool.errors import GwtoolError
-
     if out.exists() and not out.is_dir():
         raise GwtoolError("output path exists and is not a folder", out)
     try:
@@ -60,7 +61,6 @@ def summary(
     window: int = typer.Option(100, help="Moving window (episodes) of the success rate."),
 ) -> None:
     """Table 2: success-rate milestones, steps / operating time / reward over first 100, last 100, last 500."""
-    from gwtool.fileio import atomic_write_text
     from gwtool.runs import load_runs
     from gwtool.stats.summary import display_table, summarise, to_csv, to_markdown
 
@@ -110,8 +110,6 @@ def plot(
     per_phase: int = typer.Option(5, help="Trajectories drawn per phase (early, middle, late)."),
 ) -> None:
     """Figure 4 (success rate overall and per target, steps, reward per episode), Figure 5 (tip trajectories)."""
-    from rich.progress import track
-
     from gwtool.stats.plots import plot_learning_curves, plot_success_by_target, plot_trajectories
     from gwtool.runs import load_runs
 
@@ -134,7 +132,6 @@ def motion(
     as_json: bool = typer.Option(False, "--json", help="Print the rows as one JSON object."),
 ) -> None:
     """Figure 6c/d: visible tip displacement per command (F/B/R) per zone, and commands before moving."""
-    from gwtool.fileio import atomic_write_text
     from gwtool.stats.motion import DISPLACEMENT_BINS, WAIT_BINS, motion_by_model
     from gwtool.stats.plots import plot_motion
     from gwtool.runs import load_runs

@@ -19,10 +19,12 @@ from gymnasium import spaces
 
 from gwtool.env.actions import FORWARD, ROTATE, RollerDrive
 from gwtool.env.config import EnvConfig
+from gwtool.env.expert import ScriptedExpert
 from gwtool.env.render import FocusRenderer, OverviewRenderer
 from gwtool.env.task import MAX_STEPS, SIM_ERROR, TaskSpec, TaskTracker
 from gwtool.errors import GwtoolError
 from gwtool.phantom.cache import load_cached
+from gwtool.rodsim import Catheter, Command, Device, Lumen2D, TubeTree, Wire
 
 
 def resolve_targets(ph, stage: str | None, targets: str | Sequence[str] | None) -> list[str]:
@@ -50,8 +52,6 @@ def resolve_targets(ph, stage: str | None, targets: str | Sequence[str] | None) 
 
 def load_device(device):
     """A rodsim Device: the default, a Device instance, a bundled preset name or a device YAML file."""
-    from gwtool.rodsim import Device
-
     if device is None:
         return Device.default()
     if isinstance(device, str) and not device.endswith((".yaml", ".yml")) and not Path(device).exists():
@@ -128,8 +128,6 @@ class GuidewireEnv(gym.Env):
 
     # -- construction -------------------------------------------------------------------------
     def _build_wire(self, ph, device, seed, cfg: EnvConfig):
-        from gwtool.rodsim import Catheter, Lumen2D, TubeTree, Wire
-
         dev = load_device(device)
         if self.is_3d:
             tubes = ph.tubes_mm
@@ -281,8 +279,6 @@ class GuidewireEnv(gym.Env):
         return self._obs(), self._info()
 
     def _initial_motion(self, actions: list[int]) -> bool:
-        from gwtool.rodsim import Command
-
         for a in actions:
             adv, rot = self.drive.command(a)
             if not self._physics_step(Command(advance_mm=adv, rotate_deg=rot)):
@@ -302,7 +298,6 @@ class GuidewireEnv(gym.Env):
             raise RuntimeError("GuidewireEnv.step() called after the episode ended; call reset()")
         if not (isinstance(action, (int, np.integer)) and 0 <= action < 3) and not self.action_space.contains(action):
             raise ValueError(f"invalid action {action!r}: expected 0 (forward), 1 (backward) or 2 (rotate)")
-        from gwtool.rodsim import Command
 
         t0 = time.perf_counter()
         adv, rot = self.drive.command(int(action))
@@ -362,7 +357,5 @@ class GuidewireEnv(gym.Env):
     def expert_action(self) -> int:
         """The scripted expert's action for the current state (privileged: centreline and tip pose)."""
         if self._expert is None:
-            from gwtool.env.expert import ScriptedExpert
-
             self._expert = ScriptedExpert(self)
         return self._expert.act()

@@ -20,6 +20,7 @@ import numpy as np
 
 from gwtool.env.actions import BACKWARD, FORWARD, ROTATE
 from gwtool.polyline import resample_from_start
+from gwtool.rodsim import Command
 from gwtool.rollout import EpisodeRecord, rollout
 
 _TRIAL = -1  # plan marker: choose the rotation by trial when this point of the plan is reached
@@ -123,8 +124,6 @@ class ScriptedExpert:
     def _trial(self, g: _PathGeometry, advance_mm: float, good: float, base: float) -> tuple[int, float]:
         """Try k = 0..K rotation steps, each followed by a few commands of `advance_mm`, from a snapshot
         (restored afterwards): the best k and its score. Stops early at a k that gains `good` px."""
-        from gwtool.rodsim import Command
-
         env, cfg = self.env, self.config
         wire = env.wire
         start = wire.snapshot()

@@ -9,6 +9,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from gwtool.phantom.schema import CameraDoc
+
 
 @dataclass
 class Camera:
@@ -56,8 +58,6 @@ class Camera:
                    np.array(d.translation_mm, float))
 
     def to_doc(self):
-        from gwtool.phantom.schema import CameraDoc
-
         r = [tuple(round(float(v), 9) for v in row) for row in self.rotation]
         return CameraDoc(width_px=self.width_px, height_px=self.height_px, focal_px=self.focal_px,
                          principal_px=tuple(float(v) for v in self.principal_px), rotation=tuple(r),

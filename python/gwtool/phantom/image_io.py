@@ -5,7 +5,9 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
+import cv2
 import numpy as np
+from PIL import Image
 
 from gwtool.errors import GwtoolError
 
@@ -17,8 +19,6 @@ MAX_PIXELS = 50_000_000
 def _header_size(path: Path) -> tuple[int, int] | None:
     """(width, height) from the file header without decoding the pixels, None if unknown."""
     try:
-        from PIL import Image
-
         Image.MAX_IMAGE_PIXELS = None
         with Image.open(path) as im:
             return im.size
@@ -28,8 +28,6 @@ def _header_size(path: Path) -> tuple[int, int] | None:
 
 def read_image(path: str | Path) -> np.ndarray:
     """Image as float32 in [0, 1]: (H, W) grey or (H, W, 3) RGB; raises GwtoolError naming the file."""
-    import cv2
-
     path = Path(path)
     if not path.is_file():
         raise GwtoolError("no such image file", path)

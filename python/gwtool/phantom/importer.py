@@ -7,6 +7,9 @@ from pathlib import Path
 from gwtool.errors import GwtoolError
 from gwtool.phantom import schema as S
 from gwtool.phantom.image_io import read_image
+from gwtool.phantom.persist import check_output_folder
+from gwtool.phantom.phantom import Phantom
+from gwtool.phantom.preview import render_preview
 from gwtool.phantom.segment import SegmentParams, segment_lumen
 
 DEFAULT_MM_PER_PX = 0.25
@@ -21,10 +24,6 @@ def import_image(image_path: str | Path, out_dir: str | Path | None = None, entr
     Nothing is written unless every step succeeded; `ph.warnings` lists what the user should know
     (scale assumed, other structures ignored, loops).
     """
-    from gwtool.phantom.phantom import Phantom
-
-    from gwtool.phantom.persist import check_output_folder
-
     image_path = Path(image_path)
     if write and out_dir is not None:
         check_output_folder(Path(out_dir))
@@ -51,8 +50,6 @@ def import_image(image_path: str | Path, out_dir: str | Path | None = None, entr
         out = Path(out_dir) if out_dir is not None else Path.cwd() / name
         extra = {ph.doc.image: image_path.read_bytes()}
         if preview:
-            from gwtool.phantom.preview import render_preview
-
             extra["preview.png"] = render_preview(ph, img)
         ph.save(out, extra_files=extra)
     return ph

@@ -5,24 +5,22 @@ from __future__ import annotations
 import io
 
 import numpy as np
+from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
+from skimage.measure import find_contours
 
+from gwtool.phantom.build import main_polyline
 from gwtool.polyline import arc_length
 
 ZONE_COLOURS = {"proximal": "#1f77b4", "medial": "#2ca02c", "distal": "#9467bd"}
 
 
 def render_preview(ph, image: np.ndarray | None = None, dpi: int = 100) -> bytes:
-    """PNG bytes of the phantom overview with a legend (matplotlib, Agg backend)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    from matplotlib.lines import Line2D
-    from skimage.measure import find_contours
-
+    """PNG bytes of the phantom overview with a legend (a matplotlib Figure without pyplot: no GUI backend)."""
     h, w = ph.mask.shape
     scale = max(1.0, 900 / max(h, w))
-    fig, ax = plt.subplots(figsize=(w * scale / dpi + 2.6, h * scale / dpi), dpi=dpi)
+    fig = Figure(figsize=(w * scale / dpi + 2.6, h * scale / dpi), dpi=dpi)
+    ax = fig.subplots()
     base = image if image is not None else ph.mask.astype(float)
     base = np.asarray(base, float)
     base = base / max(base.max(), 1e-9)
@@ -40,8 +38,6 @@ def render_preview(ph, image: np.ndarray | None = None, dpi: int = 100) -> bytes
         ax.text(q[0] + 4, q[1] - 4, str(ves.id), color="white", fontsize=8, weight="bold",
                 bbox=dict(boxstyle="round,pad=0.15", fc="black", alpha=0.6, lw=0))
     for z, (lo, hi) in ph.zones.items():
-        from gwtool.phantom.build import main_polyline
-
         m = main_polyline(ph)
         s = arc_length(m)
         sel = (s >= lo) & (s <= hi)
@@ -76,5 +72,4 @@ def render_preview(ph, image: np.ndarray | None = None, dpi: int = 100) -> bytes
     ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.0, 1.0), fontsize=7, frameon=False)
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=dpi, bbox_inches="tight")
-    plt.close(fig)
     return buf.getvalue()

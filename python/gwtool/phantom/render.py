@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import cv2
 import numpy as np
 
 
@@ -27,8 +28,6 @@ class PhotoStyle:
 
 def render_photo(coverage: np.ndarray, style: PhotoStyle | None = None, seed: int = 0) -> np.ndarray:
     """RGB uint8 image from a lumen coverage map (H, W) in [0, 1] (area fraction of lumen per pixel)."""
-    import cv2
-
     st = style or PhotoStyle()
     rng = np.random.default_rng(seed)
     h, w = coverage.shape
@@ -69,8 +68,6 @@ def render_variant(coverage: np.ndarray, kind: str, seed: int = 0) -> np.ndarray
     `inverted` bright vessels on a dark, unevenly lit background as uint16; `angiogram` dark contrast-
     filled vessels on a noisy grey X-ray-like background.
     """
-    import cv2
-
     rng = np.random.default_rng(seed)
     h, w = coverage.shape
     yy, xx = np.mgrid[0:h, 0:w] / max(h, w)

@@ -12,7 +12,12 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+import cv2
 import numpy as np
+from scipy import ndimage as ndi
+from scipy.stats import skew
+from skimage.filters import apply_hysteresis_threshold, threshold_otsu
+from skimage.morphology import remove_small_holes, remove_small_objects, skeletonize
 
 from gwtool.errors import GwtoolError
 
@@ -45,16 +50,11 @@ class Segmentation:
 
 
 def _otsu(x: np.ndarray) -> float:
-    from skimage.filters import threshold_otsu
-
     return float(threshold_otsu(x))
 
 
 def _polarity(g: np.ndarray, sigma: float) -> str:
     """Vessels are the minority, thin structures: the residual from a large blur is skewed toward them."""
-    import cv2
-    from scipy.stats import skew
-
     d = g - _wide_blur(g, sigma)
     return "dark" if skew(d.ravel()) < 0 else "bright"
 
@@ -64,8 +64,6 @@ def _closing_background(g: np.ndarray, frac: float) -> np.ndarray:
 
     Broad dark regions (vignetting, shadows) survive the closing and so stay background.
     """
-    import cv2
-
     h, w = g.shape
     r_full = max(8.0, frac * max(h, w))
     f = max(1, int(r_full // 8))  # work where the closing disc is ~8 px: its cost grows with the disc area
@@ -78,8 +76,6 @@ def _closing_background(g: np.ndarray, frac: float) -> np.ndarray:
 
 def _wide_blur(x: np.ndarray, sigma: float) -> np.ndarray:
     """Gaussian blur with a large sigma, computed on a copy shrunk by ~sigma/4 (the result is that smooth)."""
-    import cv2
-
     q = max(1, int(sigma // 4))
     if q == 1:
         return cv2.GaussianBlur(x, (0, 0), sigma)
@@ -94,8 +90,6 @@ def _background(g: np.ndarray, sigma: float, closing_frac: float) -> np.ndarray:
     The first vessel estimate comes from a closing (a black top-hat); the background is then
     re-estimated by normalised convolution over the non-vessel pixels, twice.
     """
-    import cv2
-
     bg = np.maximum(_closing_background(g, closing_frac), 1e-3)
     for _ in range(2):
         s = np.clip(1.0 - g / bg, 0.0, 1.0)
@@ -122,11 +116,6 @@ def _separation(s: np.ndarray) -> float:
 def segment_lumen(image: np.ndarray, entry_px: tuple[float, float] | None = None,
                   params: SegmentParams | None = None, path: object = None) -> Segmentation:
     """Binary lumen of the vessel tree containing `entry_px` (or the largest tree) in `image` (float [0,1])."""
-    import cv2
-    from scipy import ndimage as ndi
-    from skimage.filters import apply_hysteresis_threshold
-    from skimage.morphology import remove_small_holes, remove_small_objects
-
     p = params or SegmentParams()
     if p.polarity not in ("auto", "dark", "bright"):
         raise GwtoolError(f"polarity must be auto, dark or bright, not {p.polarity!r}", path)
@@ -181,8 +170,6 @@ def _most_vessel_like(mask: np.ndarray, labels: np.ndarray, sizes: np.ndarray) -
     A vessel tree of length L and width w has L skeleton px for L*w area (L^2/area = L/w >> 10);
     a blob (shadow, sticker) has about one skeleton px per sqrt(area).
     """
-    from skimage.morphology import skeletonize
-
     skel = np.bincount(labels[skeletonize(mask)], minlength=len(sizes) + 1)[1:].astype(float)
     tubular = np.clip(skel ** 2 / np.maximum(sizes, 1) / 10.0, 0.0, 1.0)
     return int(np.argmax(skel * tubular)) + 1
@@ -191,8 +178,6 @@ def _most_vessel_like(mask: np.ndarray, labels: np.ndarray, sizes: np.ndarray) -
 def keep_entry_tree(mask: np.ndarray, entry_px, p: SegmentParams, path: object,
                     polarity: str = "bright", channel: str = "mask") -> Segmentation:
     """Keep the 8-connected component containing the entry (or the largest), warn about other big ones."""
-    from scipy import ndimage as ndi
-
     labels, n = ndi.label(mask, structure=np.ones((3, 3), bool))
     if n == 0:
         raise GwtoolError("no vessel found (empty lumen mask)", path)

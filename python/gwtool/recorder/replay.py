@@ -6,6 +6,8 @@ from __future__ import annotations
 import io
 from pathlib import Path
 
+import cv2
+import imageio.v3 as iio
 import numpy as np
 
 from gwtool.demo.format import DemoEpisode, load_episode
@@ -31,8 +33,6 @@ def resolve_episode_path(path: str | Path) -> Path:
 
 def annotated_frames(episode: DemoEpisode, scale: int = 4) -> list[np.ndarray]:
     """RGB frames (T+1) of the focus window, nearest-neighbour scaled, with a text banner on top."""
-    import cv2
-
     if scale < 1:
         raise GwtoolError(f"scale must be at least 1 (got {scale})")
     out = []
@@ -57,8 +57,6 @@ def annotated_frames(episode: DemoEpisode, scale: int = 4) -> list[np.ndarray]:
 
 def render_gif(episode_path: str | Path, out_path: str | Path, scale: int = 4, fps: float = 8.0) -> Path:
     """Write the episode as a looping GIF (atomically; a bad episode file leaves `out_path` untouched)."""
-    import imageio.v3 as iio
-
     if fps <= 0:
         raise GwtoolError(f"fps must be positive (got {fps})")
     episode = load_episode(resolve_episode_path(episode_path))

@@ -12,6 +12,7 @@ from typing import Any, Callable
 import numpy as np
 
 from gwtool.demo.format import episode_paths, load_episode, next_episode_path, save_episode
+from gwtool.env import GuidewireEnv
 from gwtool.errors import GwtoolError
 from gwtool.rollout import EpisodeRecord
 
@@ -108,8 +109,6 @@ class RecordingSession:
         **env_kwargs: Any,
     ) -> "RecordingSession":
         """A session on a fresh GuidewireEnv of `phantom` (bundled name or folder) rendering rgb arrays."""
-        from gwtool.env import GuidewireEnv
-
         if episodes_per_target < 1:  # checked before the simulator is built
             raise GwtoolError(f"--episodes must be at least 1 (got {episodes_per_target})")
 

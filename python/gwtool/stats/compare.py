@@ -24,6 +24,7 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass
 
 import numpy as np
+from scipy.stats import rankdata, wilcoxon
 
 from gwtool.errors import GwtoolError
 from gwtool.runs import Run
@@ -61,8 +62,6 @@ class WilcoxonResult:
 
 def rank_biserial(diff: np.ndarray, zero_method: str = "wilcox") -> tuple[float, float, float]:
     """R+, R- and the matched-pairs rank-biserial correlation (R+ - R-) / (R+ + R-) of differences."""
-    from scipy.stats import rankdata
-
     diff = np.asarray(diff, dtype=float)
     if zero_method == "wilcox":
         diff = diff[diff != 0]
@@ -79,8 +78,6 @@ def rank_biserial(diff: np.ndarray, zero_method: str = "wilcox") -> tuple[float,
 def paired_wilcoxon(a: np.ndarray, b: np.ndarray, *, zero_method: str = "wilcox", method: str = "auto",
                     min_pairs: int = MIN_PAIRS, alpha: float = SIGNIFICANCE) -> WilcoxonResult:
     """Two-sided paired Wilcoxon signed-rank test of a against b (d = a - b) via scipy.stats.wilcoxon."""
-    from scipy.stats import wilcoxon
-
     a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
     if a.shape != b.shape or a.ndim != 1:
         raise GwtoolError(f"paired samples differ in length: {a.shape} vs {b.shape}")

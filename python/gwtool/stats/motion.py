@@ -18,6 +18,7 @@ from dataclasses import dataclass, field
 from typing import Callable
 
 import numpy as np
+from rich.progress import track
 
 from gwtool.errors import GwtoolError
 from gwtool.runs import Run, Trajectory, list_trajectories, load_trajectory, run_phantom
@@ -128,8 +129,6 @@ def motion_stats(trajectories: list[Trajectory], deadband: float = 0.0) -> Motio
 
 def motion_by_model(runs: list[Run], deadband: float = 0.0, progress: bool = True) -> dict[str, MotionStats]:
     """Figure 6c/d counts per model, pooling the trajectory files of its runs (seeds)."""
-    from rich.progress import track
-
     if deadband < 0:
         raise GwtoolError(f"deadband must be >= 0 px, got {deadband}")
     out: dict[str, MotionStats] = {}

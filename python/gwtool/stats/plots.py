@@ -12,12 +12,14 @@ import io
 import re
 from pathlib import Path
 
+import matplotlib
 import numpy as np
+from matplotlib.figure import Figure
 
 from gwtool.fileio import atomic_write_bytes
 from gwtool.runs import Run, Trajectory, list_trajectories, load_trajectory, run_phantom
 from gwtool.stats.groups import group_runs
-from gwtool.stats.motion import ALL_ZONES, COMMANDS, DISPLACEMENT_BINS, WAIT_BINS, MotionStats
+from gwtool.stats.motion import COMMANDS, DISPLACEMENT_BINS, WAIT_BINS, MotionStats
 from gwtool.stats.success import DEFAULT_WINDOW, moving_success_rate, seed_mean_rate
 
 PHASES = ("early", "middle", "late")
@@ -42,8 +44,6 @@ def safe_name(name: str) -> str:
 
 
 def _save(fig, out_dir: Path, stem: str) -> list[Path]:
-    import matplotlib
-
     paths = []
     with matplotlib.rc_context({"svg.hashsalt": "gwtool", "svg.fonttype": "none"}):
         for ext in ("png", "svg"):
@@ -57,8 +57,6 @@ def _save(fig, out_dir: Path, stem: str) -> list[Path]:
 
 def plot_learning_curves(runs: list[Run], out_dir: str | Path, window: int = DEFAULT_WINDOW) -> list[Path]:
     """Figure 4 style: moving success rate, steps and total reward per episode, one line per model."""
-    from matplotlib.figure import Figure
-
     out_dir = Path(out_dir)
     fig = Figure(figsize=(8, 9), layout="constrained")
     axes = fig.subplots(3, 1, sharex=True)
@@ -92,8 +90,6 @@ def plot_learning_curves(runs: list[Run], out_dir: str | Path, window: int = DEF
 def plot_success_by_target(runs: list[Run], out_dir: str | Path, window: int = DEFAULT_WINDOW) -> list[Path]:
     """Figure 4 per target: one panel per model, one moving success-rate line per target (seed mean;
     each target's window runs over its own episodes, as the summary's milestones)."""
-    from matplotlib.figure import Figure
-
     groups = group_runs(runs)
     fig = Figure(figsize=(8, 2.8 * len(groups) + 0.6), layout="constrained")
     axes = np.atleast_1d(fig.subplots(len(groups), 1, sharex=True, squeeze=False)[:, 0])
@@ -135,8 +131,6 @@ def phantom_background(run: Run) -> tuple[np.ndarray | None, str]:
 def plot_trajectories(run: Run, out_dir: str | Path, per_phase: int = 5) -> tuple[list[Path], str]:
     """Figure 5 style: tip paths of early, middle and late episodes over the phantom (or a plain
     background); returns the files (none without trajectory files) and a note for the user."""
-    from matplotlib.figure import Figure
-
     files = list_trajectories(run.trajectories_dir)
     if not files:
         return [], f"no trajectory files in {run.trajectories_dir}: Figure 5 skipped"
@@ -174,8 +168,6 @@ def plot_trajectories(run: Run, out_dir: str | Path, per_phase: int = 5) -> tupl
 def plot_motion(stats: dict[str, MotionStats], out_dir: str | Path) -> list[Path]:
     """Figure 6c per zone (share of commands per displacement bin, per command, one bar per model)
     and Figure 6d (number of commands before the tip moves, pooled over command types)."""
-    from matplotlib.figure import Figure
-
     models = list(stats)
     zones = list(dict.fromkeys(z for st in stats.values() for z in st.displacement))
     fig = Figure(figsize=(4.2 * (len(zones) + 1), 4.5), layout="constrained")

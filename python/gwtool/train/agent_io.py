@@ -5,18 +5,16 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
+from gwtool.agent import RainbowAgent, read_checkpoint
 from gwtool.errors import GwtoolError
 from gwtool.train.config import RunConfig, TaskConfig
+from gwtool.train.envs import N_ACTIONS, OBS_SHAPE
 
 MODEL_FORMAT = "gwtool-model"
 
 
 def build_agent(cfg: RunConfig):
     """A fresh RainbowAgent with replay for the run (observations (4, 84, 84) uint8, 3 actions)."""
-    from gwtool.agent import RainbowAgent
-
-    from gwtool.train.envs import N_ACTIONS, OBS_SHAPE
-
     return RainbowAgent(cfg.agent, OBS_SHAPE, N_ACTIONS, with_replay=True)
 
 
@@ -42,8 +40,6 @@ def check_phantom(meta: dict[str, Any], phantom_id: str, phantom_hash: str, path
 
 def load_pretrained(agent: Any, path: str | Path, phantom_id: str, phantom_hash: str, reset_head: bool = False) -> dict:
     """Transfer learning: the networks of `path` (same architecture, observation spec, phantom); optionally WI."""
-    from gwtool.agent import read_checkpoint
-
     meta = read_checkpoint(path)["meta"]
     agent.check_compatible(meta, path)
     check_phantom(meta, phantom_id, phantom_hash, path)
@@ -78,10 +74,6 @@ def save_model(agent: Any, path: Path, cfg: RunConfig, phantom_id: str, phantom_
 
 def load_model(path: str | Path, phantom_id: str | None = None, phantom_hash: str = ""):
     """A trained agent (no replay) from model.pt, checked against the observation spec and phantom."""
-    from gwtool.agent import RainbowAgent, read_checkpoint
-
-    from gwtool.train.envs import N_ACTIONS, OBS_SHAPE
-
     meta = read_checkpoint(path)["meta"]
     if phantom_id is not None:
         check_phantom(meta, phantom_id, phantom_hash, path)

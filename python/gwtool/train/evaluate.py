@@ -9,13 +9,15 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import torch
 
 from gwtool.fileio import atomic_write_text
+from gwtool.rollout import rollout
+from gwtool.runs import EpisodeLog, write_trajectory
+from gwtool.train.agent_io import load_model, phantom_identity
 from gwtool.train.config import TaskConfig
 from gwtool.train.envs import episode_seed, make_env, tip_zone
 from gwtool.train.progress import RunProgress
-from gwtool.rollout import rollout
-from gwtool.runs import EpisodeLog, write_trajectory
 
 
 @dataclass
@@ -56,10 +58,6 @@ def evaluate(model: str | Path, out: str | Path, task: TaskConfig | None = None,
              progress: bool = True) -> EvalSummary:
     """Run `episodes` greedy episodes of model.pt on a task (default: lad2d's proximal stage, seed 0) and
     write OUT/episodes.csv, OUT/trajectories/ and OUT/summary.json."""
-    import torch
-
-    from gwtool.train.agent_io import load_model, phantom_identity
-
     torch.set_num_threads(1)
     cfg = task or TaskConfig()
     environment = make_env(cfg)

@@ -28,14 +28,20 @@ from pathlib import Path
 from typing import Any, Callable
 
 import numpy as np
+import torch
+from torch.utils.tensorboard import SummaryWriter
 
+from gwtool import __version__
+from gwtool.demo.format import episode_paths, load_episode
 from gwtool.errors import GwtoolError
+from gwtool.fileio import atomic_open
+from gwtool.rollout import Actor, EpisodeRecord, Step, rollout
+from gwtool.runs import EpisodeLog, RunFolder, write_trajectory
+from gwtool.train.agent_io import build_agent, load_pretrained, phantom_identity, save_model
 from gwtool.train.config import RunConfig, validate_config
 from gwtool.train.envs import episode_seed, make_env, tip_zone
-from gwtool.rollout import Actor, EpisodeRecord, Step, rollout
 from gwtool.train.fill import ZoneMixedActor, fill_actor
 from gwtool.train.progress import RunProgress
-from gwtool.runs import EpisodeLog, RunFolder, write_trajectory
 
 CHECKPOINT_FORMAT = "gwtool-train-state"
 CHECKPOINT_VERSION = 1
@@ -86,10 +92,6 @@ class Trainer:
     """One run: environment, agent, run folder, counters; `run()` executes the remaining phases."""
 
     def __init__(self, cfg: RunConfig, folder: RunFolder, resume: bool = False, progress: bool = True) -> None:
-        import torch
-
-        from gwtool.train.agent_io import build_agent, load_pretrained, phantom_identity
-
         torch.set_num_threads(cfg.threads)
         torch.manual_seed(cfg.seed)
         self.cfg, self.folder, self.show_progress = cfg, folder, progress
@@ -120,8 +122,6 @@ class Trainer:
 
     def resolved_config(self) -> RunConfig:
         """The config with the environment's targets spelled out and the gwtool version (for config.yaml)."""
-        from gwtool import __version__
-
         update: dict[str, Any] = {"gwtool_version": __version__}
         names = getattr(self.env.unwrapped, "target_names", None)
         if self.cfg.guidewire and names:
@@ -131,8 +131,6 @@ class Trainer:
     # ------------------------------------------------------------------ phases
     def run(self) -> TrainResult:
         """Run the remaining phases; Ctrl-C saves and returns with `interrupted=True`."""
-        from torch.utils.tensorboard import SummaryWriter
-
         t0 = time.perf_counter()
         self.writer = SummaryWriter(str(self.folder.tb))
         previous = _install_sigint(self._on_sigint)
@@ -176,7 +174,6 @@ class Trainer:
         """Demonstrations into permanent replay slots (DQfD); they must come from the run's phantom."""
         if not self.cfg.demos:
             return
-        from gwtool.demo.format import episode_paths, load_episode
 
         paths = episode_paths(self.cfg.demos)
         if not paths:
@@ -323,10 +320,6 @@ class Trainer:
 
     # ------------------------------------------------------------------ persistence
     def _save_checkpoint(self) -> None:
-        import torch
-
-        from gwtool.fileio import atomic_open
-
         state = {
             "format": CHECKPOINT_FORMAT,
             "format_version": CHECKPOINT_VERSION,
@@ -341,8 +334,6 @@ class Trainer:
             torch.save(state, fh)
 
     def _load_checkpoint(self) -> None:
-        import torch
-
         path = self.folder.checkpoint
         try:
             state = torch.load(path, map_location="cpu", weights_only=False)
@@ -362,8 +353,6 @@ class Trainer:
         self._stats = state.get("pending_stats", {})
 
     def _save_model(self) -> None:
-        from gwtool.train.agent_io import save_model
-
         save_model(self.agent, self.folder.model, self.cfg, self.phantom_id, self.phantom_hash,
                    episodes=self.counters.episode)
 

@@ -10,7 +10,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from gwtool.errors import GwtoolError
-from gwtool.train.config import WRA_DEFAULT, WRA_DISTAL, RunConfig
+from gwtool.train.config import WRA_DEFAULT, WRA_DISTAL, RunConfig, merge, validate_config
 
 
 @dataclass(frozen=True)
@@ -99,8 +99,6 @@ def compose_config(preset: str | None = None, yaml_data: dict[str, Any] | None =
 
     `options` are RunConfig fields plus the shorthands fill_method, fill_steps and wra.
     """
-    from gwtool.train.config import merge, validate_config
-
     data: dict[str, Any] = {}
     yaml_data = dict(yaml_data or {})
     name = preset or yaml_data.get("preset")

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from typing import Any
 
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
 
 class RunProgress:
     """A rich progress bar with episode, success rate, steps and updates/s; silent when disabled."""
@@ -14,8 +16,6 @@ class RunProgress:
 
     def __enter__(self) -> "RunProgress":
         if self.enabled:
-            from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
-
             self._progress = Progress(
                 TextColumn("{task.description:>8}"), BarColumn(), MofNCompleteColumn(),
                 TextColumn("success {task.fields[success]}  steps {task.fields[steps]}  updates/s {task.fields[ups]}"),
