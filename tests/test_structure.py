@@ -17,6 +17,7 @@ DEFERRED = {
     "gwtool.phantom.phantom": "the centreline pipeline (skan, numba) loads only when a phantom is built",
     "gwtool.phantom": "the image import pipeline (scikit-image, scipy.stats, skan, matplotlib) loads on first use",
     "gwtool.demo.minari_export": "minari is an optional dependency (pip install gwtool[minari])",
+    "gwtool.registration": "`import gwtool` registers its environments without importing Gymnasium itself",
     "gwtool.rodsim": "owned by the physics core (its restructuring is under way)",
     "gwtool.rodsim.": "owned by the physics core (its restructuring is under way)",
     "gwtool.recorder.server": "owned by the recorder server work (cv2 for the page's images)",
