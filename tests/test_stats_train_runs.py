@@ -15,7 +15,7 @@ from gwtool.cli.main import app  # noqa: E402
 from gwtool.runs import load_runs  # noqa: E402
 from gwtool.stats.summary import summarise  # noqa: E402
 
-TOY = {"env_id": "gwtool.agent.toy:ToyGoalSideEnv", "episodes": 8, "max_steps": 20, "fill": {"steps": 60},
+TOY = {"env_id": "gwtool/ToyGoalSide-v0", "episodes": 8, "max_steps": 20, "fill": {"steps": 60},
        "agent": {"buffer_size": 2000, "hidden": 32, "precision": "fp32", "batch_size": 16, "pretrain_steps": 20},
        "checkpoint_every": 1000, "trajectory_every": 1}
 

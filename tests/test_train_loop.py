@@ -22,7 +22,7 @@ from gwtool.runs import EPISODE_COLUMNS, RunFolder
 from conftest import subprocess_env
 
 torch.set_num_threads(1)
-TOY = "gwtool.agent.toy:ToyGoalSideEnv"
+TOY = "gwtool/ToyGoalSide-v0"
 SMALL_AGENT = {"buffer_size": 2000, "hidden": 32, "precision": "fp32", "batch_size": 16, "pretrain_steps": 20}
 
 
@@ -73,7 +73,7 @@ class InterruptingToy(ToyGoalSideEnv):
         return super().step(action)
 
 
-for _id, _cls in (("gwtool-test/ZoneToy-v0", ZoneToy), ("gwtool-test/InterruptingToy-v0", InterruptingToy)):
+for _id, _cls in (("gwtool/TestZoneToy-v0", ZoneToy), ("gwtool/TestInterruptingToy-v0", InterruptingToy)):
     if _id not in gym.registry:
         gym.register(_id, entry_point=_cls)
 
@@ -188,7 +188,7 @@ def _fresh_model(tmp_path, env_id):
 
 
 def test_mixed_fill_by_zone(tmp_path):
-    env_id = "gwtool-test/ZoneToy-v0"
+    env_id = "gwtool/TestZoneToy-v0"
     init = _fresh_model(tmp_path, env_id)
     cfg = tiny(env_id=env_id, init=str(init), fill_method="mixed", fill_steps=80, stage="medial", episodes=1)
     assert cfg.fill.policy_zones == ["proximal"]
@@ -209,7 +209,7 @@ def test_mixed_fill_by_zone(tmp_path):
 def test_ctrl_c_then_resume_continues_with_identical_counters(tmp_path):
     out = tmp_path / "run"
     InterruptingToy.count, InterruptingToy.at = 0, 60 + 25  # during the training episodes, after the fill
-    cfg = tiny(env_id="gwtool-test/InterruptingToy-v0", episodes=10)
+    cfg = tiny(env_id="gwtool/TestInterruptingToy-v0", episodes=10)
     first = train(cfg, out, progress=False)
     assert first.interrupted and first.counters.phase == "train" and 0 < first.counters.episode < 10
     assert first.counters.interrupted_episodes in (0, 1)
@@ -229,7 +229,7 @@ def test_ctrl_c_then_resume_continues_with_identical_counters(tmp_path):
 def test_ctrl_c_during_fill_resumes_the_fill(tmp_path):
     out = tmp_path / "run"
     InterruptingToy.count, InterruptingToy.at = 0, 30
-    first = train(tiny(env_id="gwtool-test/InterruptingToy-v0", episodes=2), out, progress=False)
+    first = train(tiny(env_id="gwtool/TestInterruptingToy-v0", episodes=2), out, progress=False)
     assert first.interrupted and first.counters.phase == "fill" and first.counters.fill_steps == 30
     InterruptingToy.at = 10**9
     final = train(None, out, resume=True, progress=False)
@@ -262,8 +262,8 @@ def test_eval_writes_episodes_csv(tmp_path):
 def test_eval_rejects_model_of_another_phantom(tmp_path):
     from gwtool.train.evaluate import evaluate
 
-    init = _fresh_model(tmp_path, "gwtool-test/ZoneToy-v0")
-    with pytest.raises(GwtoolError, match="trained on phantom 'gwtool-test/ZoneToy-v0'"):
+    init = _fresh_model(tmp_path, "gwtool/TestZoneToy-v0")
+    with pytest.raises(GwtoolError, match="trained on phantom 'gwtool/TestZoneToy-v0'"):
         evaluate(init, tmp_path / "ev", TaskConfig(env_id=TOY), episodes=1, progress=False)
 
 

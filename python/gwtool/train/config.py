@@ -11,6 +11,7 @@ Table 1). Precedence when building a run: preset < YAML < CLI options. `agent.se
 from __future__ import annotations
 
 import dataclasses
+import re
 from pathlib import Path
 from typing import Any, Literal
 
@@ -19,6 +20,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_valida
 from gwtool.agent.config import AgentConfig
 from gwtool.env.config import EnvConfig
 from gwtool.errors import GwtoolError
+from gwtool.registration import NAMESPACE, registered_ids
 from gwtool.runs.folder import config_text
 from gwtool.userfile import read_yaml_mapping, validation_message
 
@@ -29,6 +31,7 @@ FillMethod = Literal["wra", "policy", "mixed"]
 WRA_DEFAULT = (0.4, 0.2, 0.4)
 WRA_DISTAL = (0.6, 0.2, 0.2)
 GUIDEWIRE_ENV_ID = "gwtool/Guidewire-v0"
+_ENV_ID = re.compile(rf"{NAMESPACE}/[A-Za-z][A-Za-z0-9_]*-v[0-9]+")
 PLANNED_STEPS_PER_EPISODE = 150  # beta anneals over episodes x this (paper P2: ~165 early, ~63 late)
 
 
@@ -81,6 +84,19 @@ class TaskConfig(BaseModel):
             env = dataclasses.asdict(env) if isinstance(env, EnvConfig) else dict(env)
             data["env"] = {**env, "max_steps": data.pop("max_steps")}
         return data
+
+    @field_validator("env_id")
+    @classmethod
+    def _gwtool_env(cls, value: str) -> str:
+        """Only ids in gwtool's namespace: a `module:callable` id would make Gymnasium import and call code
+        named by the file (`os:system` runs a shell command)."""
+        if not _ENV_ID.fullmatch(value):
+            raise ValueError(f"{value!r} is not a gwtool environment id ({NAMESPACE}/Name-vN, e.g. {GUIDEWIRE_ENV_ID}); "
+                             "a config names a registered environment, never code to import")
+        known = registered_ids()
+        if value not in known:
+            raise ValueError(f"{value!r} is not a registered environment (gwtool environments: {', '.join(known)})")
+        return value
 
     @field_validator("env", mode="before")
     @classmethod

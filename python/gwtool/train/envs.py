@@ -7,7 +7,6 @@ a resumed run needs no stored environment RNG.
 
 from __future__ import annotations
 
-import importlib
 from typing import Any, Callable
 
 import gymnasium as gym
@@ -29,24 +28,16 @@ def episode_seed(run_seed: int, phase: str, index: int) -> int:
 
 def make_env(cfg: TaskConfig) -> Any:
     """Build the task's environment: GuidewireEnv with phantom, stage, targets, seed and the EnvConfig;
-    another env_id ("module:Class" or a registered Gymnasium id) with env.max_steps as its step limit."""
+    another registered gwtool id (TaskConfig accepts no other) with env.max_steps as its step limit."""
     if cfg.guidewire:
         kwargs: dict[str, Any] = dict(phantom=cfg.phantom, stage=cfg.stage, targets=cfg.targets, seed=cfg.seed,
                                       config=cfg.env)  # GuidewireEnv ends its episodes at env.max_steps itself
     else:
         kwargs = {"max_episode_steps": cfg.max_steps}
-    if ":" in cfg.env_id:
-        module, _, name = cfg.env_id.partition(":")
-        try:
-            env_class = getattr(importlib.import_module(module), name)
-        except (ImportError, AttributeError) as exc:
-            raise GwtoolError(f"cannot find environment class {cfg.env_id!r}: {exc}") from None
-        env = gym.wrappers.TimeLimit(env_class(), cfg.max_steps)
-    else:
-        try:
-            env = gym.make(cfg.env_id, **kwargs)
-        except gym.error.Error as exc:
-            raise GwtoolError(f"cannot make environment {cfg.env_id!r}: {exc}") from None
+    try:
+        env = gym.make(cfg.env_id, **kwargs)
+    except gym.error.Error as exc:
+        raise GwtoolError(f"cannot make environment {cfg.env_id!r}: {exc}") from None
     check_spaces(env, cfg.env_id)
     return env
 
