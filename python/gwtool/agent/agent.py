@@ -12,7 +12,9 @@ import numpy as np
 import torch
 
 from gwtool import __version__
+from gwtool.agent.checkpoint_checks import check_keys, check_meta, check_replay, check_weights
 from gwtool.agent.config import AgentConfig
+from gwtool.agent.footprint import check_fits
 from gwtool.agent.fused import FusedStep
 from gwtool.agent.loss import dqfd_loss, expected_q, project_hat, support
 from gwtool.agent.network import ARCHITECTURE, RainbowNetwork
@@ -357,18 +359,30 @@ class RainbowAgent:
                 )
 
     def load_state_dict(self, state: dict[str, Any], path: object = None, weights_only: bool = False) -> None:
-        """Restore a state (after `check_compatible`); `weights_only` restores the networks and nothing else."""
+        """Restore a state (after `check_compatible`); `weights_only` restores the networks and nothing else.
+        Every part is checked (keys, shapes, finite weights) before any is loaded."""
+        check_keys(state, {"meta": dict, "online": dict, "target": dict}, path)
         self.check_compatible(state["meta"], path)
+        check_weights(state["online"], self.online, "online", path)
+        check_weights(state["target"], self.target, "target", path)
+        if not weights_only:
+            check_keys(state, {"optimizer": dict, "updates": int, "generator": torch.Tensor}, path)
+            if "replay" in state and self.replay is not None:
+                check_replay(state["replay"], self.replay, path)
         self.online.load_state_dict(state["online"])
         self.target.load_state_dict(state["target"])
         self.refresh_shadows()
         if weights_only:
             return
-        self.optimizer.load_state_dict(state["optimizer"])
+        try:
+            self.optimizer.load_state_dict(state["optimizer"])
+            self.generator.set_state(state["generator"])
+            if "replay" in state and self.replay is not None:
+                self.replay.load_state_dict(state["replay"])
+        except (KeyError, TypeError, ValueError, RuntimeError) as exc:
+            raise GwtoolError(f"checkpoint state does not fit this agent ({type(exc).__name__}: "
+                              f"{str(exc).splitlines()[0] if str(exc) else ''})", path) from None
         self.updates = int(state["updates"])
-        self.generator.set_state(state["generator"])
-        if "replay" in state and self.replay is not None:
-            self.replay.load_state_dict(state["replay"])
 
     def load_weights(self, path: str | Path) -> dict[str, Any]:
         """Initialise this agent's networks from a checkpoint (transfer learning); returns its metadata."""
@@ -394,6 +408,10 @@ class RainbowAgent:
         if n_actions is not None and int(n_actions) != meta["n_actions"]:
             raise GwtoolError(f"checkpoint has {meta['n_actions']} actions, expected {n_actions}", path)
         config = AgentConfig.from_dict({**state["config"], **(config_overrides or {})}, path)
+        try:
+            check_fits(config, saved_shape, meta["n_actions"], with_replay)
+        except ValueError as exc:
+            raise GwtoolError(f"checkpoint config: {exc}", path) from None
         agent = cls(config, saved_shape, meta["n_actions"], with_replay=with_replay)
         agent.load_state_dict(state, path)
         return agent
@@ -411,11 +429,13 @@ def read_checkpoint(path: str | Path) -> dict[str, Any]:
     meta = state.get("meta") if isinstance(state, dict) else None
     if not isinstance(meta, dict) or meta.get("format") != CHECKPOINT_FORMAT:
         raise GwtoolError("not a gwtool agent checkpoint", path)
-    if int(meta.get("format_version", -1)) > CHECKPOINT_VERSION:
-        raise GwtoolError(f"checkpoint format version {meta.get('format_version')} is newer than this gwtool reads", path)
-    for key in ("architecture", "observation", "n_actions", "atoms"):
+    for key in ("format_version", "architecture", "observation", "n_actions", "atoms"):
         if key not in meta:
             raise GwtoolError(f"checkpoint metadata lacks {key!r}", path)
+    check_meta(meta, path)
+    if meta["format_version"] > CHECKPOINT_VERSION:
+        raise GwtoolError(f"checkpoint format version {meta.get('format_version')} is newer than this gwtool reads", path)
     if meta["architecture"] != ARCHITECTURE:
         raise GwtoolError(f"checkpoint architecture {meta['architecture']!r} is not {ARCHITECTURE!r}", path)
+    check_keys(state, {"config": dict, "online": dict, "target": dict}, path)
     return state
