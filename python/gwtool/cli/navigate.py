@@ -11,7 +11,8 @@ from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
-from gwtool.fileio import atomic_write_bytes, atomic_write_text
+from gwtool.cli.options import check_seed
+from gwtool.fileio import atomic_write_bytes, atomic_write_text, check_output_folder
 
 
 def navigate(
@@ -28,6 +29,8 @@ def navigate(
     from gwtool.env.expert import run_expert_episode
     from gwtool.env.render import path_picture
 
+    check_seed(seed)
+    check_output_folder(out)
     console = Console()
     env = GuidewireEnv(phantom=phantom, stage=None, targets=target, device=device, seed=seed)
     names = resolve_targets(env.phantom, None, target)

@@ -2,12 +2,15 @@
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 from typing import Optional
 
 import typer
 
+from gwtool.cli.options import check_seed
 from gwtool.errors import GwtoolError
+from gwtool.fileio import check_output_folder
 
 
 def parse_wra(text: str | None) -> list[float] | None:
@@ -18,8 +21,8 @@ def parse_wra(text: str | None) -> list[float] | None:
         values = [float(v) for v in text.split(",")]
     except ValueError:
         values = []
-    if len(values) != 3:
-        raise GwtoolError(f"--wra wants three comma-separated probabilities F,B,R, got {text!r}")
+    if len(values) != 3 or not all(math.isfinite(v) for v in values):
+        raise GwtoolError(f"--wra wants three comma-separated finite probabilities F,B,R, got {text!r}")
     return values
 
 
@@ -70,6 +73,7 @@ def register(app: typer.Typer, phantom_app: typer.Typer | None = None, demo_app:
         from gwtool.train.loop import train
         from gwtool.train.presets import compose_config
 
+        check_seed(seed)
         options = dict(phantom=phantom, stage=stage, init=str(init) if init else None, reset_head=reset_head,
                        demos=str(demos) if demos else None, fill_method=fill, fill_steps=fill_steps,
                        wra=parse_wra(wra), episodes=episodes, seed=seed)
@@ -107,8 +111,12 @@ def register(app: typer.Typer, phantom_app: typer.Typer | None = None, demo_app:
         from gwtool.train.config import TaskConfig, validate_config
         from gwtool.train.evaluate import evaluate
 
+        check_seed(seed)
+        if episodes < 1:
+            raise GwtoolError(f"--episodes must be at least 1, got {episodes}")
         task = validate_config({"phantom": phantom, "stage": stage, "seed": seed, "max_steps": max_steps},
                                kind=TaskConfig)
         out = out or model.parent / f"eval-{stage}"
+        check_output_folder(out)
         summary = evaluate(model, out, task, episodes=episodes, progress=progress)
         typer.echo(summary.text())

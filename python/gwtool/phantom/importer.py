@@ -5,9 +5,9 @@ from __future__ import annotations
 from pathlib import Path
 
 from gwtool.errors import GwtoolError
+from gwtool.fileio import check_output_folder
 from gwtool.phantom import schema as S
 from gwtool.phantom.image_io import read_image
-from gwtool.phantom.persist import check_output_folder
 from gwtool.phantom.phantom import Phantom
 from gwtool.phantom.preview import render_preview
 from gwtool.phantom.segment import SegmentParams, segment_lumen

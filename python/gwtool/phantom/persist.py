@@ -15,6 +15,7 @@ import yaml
 from pydantic import ValidationError
 
 from gwtool.errors import GwtoolError
+from gwtool.fileio import check_output_folder
 from gwtool.phantom import schema as S
 from gwtool.phantom.targets import Target, snap
 from gwtool.phantom.vessels import Vessel
@@ -175,12 +176,6 @@ def encode_png(img: np.ndarray) -> bytes:
     if not ok:
         raise GwtoolError("cannot encode PNG")
     return buf.tobytes()
-
-
-def check_output_folder(folder: Path) -> None:
-    """Refuse an output path that is a file (before any work is done)."""
-    if folder.exists() and not folder.is_dir():
-        raise GwtoolError("output path exists and is not a folder", folder)
 
 
 def write_folder(ph, folder: Path, extra_files: dict[str, bytes]) -> Path:

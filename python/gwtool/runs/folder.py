@@ -9,7 +9,7 @@ from typing import Any
 import yaml
 
 from gwtool.errors import GwtoolError
-from gwtool.fileio import atomic_write_text
+from gwtool.fileio import atomic_write_text, check_output_folder
 from gwtool.userfile import read_yaml_mapping
 
 
@@ -52,13 +52,15 @@ class RunFolder:
         return self.path / "model.pt"
 
     def check_new(self) -> None:
-        """Refuse to start a new run over one that has started."""
+        """Refuse to start a new run over one that has started (or where a file is in the way)."""
+        check_output_folder(self.path)
         if self.checkpoint.exists() or self.episodes.exists() or self.model.exists():
             raise GwtoolError("run folder already holds a run; pass --resume to continue it or choose another --out",
                               self.path)
 
     def check_resumable(self) -> None:
         """A run to resume has its folder, config.yaml and checkpoint; else GwtoolError naming what is missing."""
+        check_output_folder(self.path)
         if not self.path.is_dir():
             raise GwtoolError("cannot resume: run folder does not exist", self.path)
         if not self.config.is_file():

@@ -7,8 +7,7 @@ from typing import Any
 
 from gwtool.agent import RainbowAgent, read_checkpoint
 from gwtool.errors import GwtoolError
-from gwtool.train.config import RunConfig, TaskConfig
-from gwtool.train.envs import N_ACTIONS, OBS_SHAPE
+from gwtool.train.config import N_ACTIONS, OBS_SHAPE, RunConfig, TaskConfig
 
 MODEL_FORMAT = "gwtool-model"
 

@@ -11,6 +11,7 @@ Table 1). Precedence when building a run: preset < YAML < CLI options. `agent.se
 from __future__ import annotations
 
 import dataclasses
+import math
 import re
 from pathlib import Path
 from typing import Any, Literal
@@ -18,9 +19,12 @@ from typing import Any, Literal
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from gwtool.agent.config import AgentConfig
+from gwtool.agent.footprint import check_fits
 from gwtool.env.config import EnvConfig
 from gwtool.errors import GwtoolError
+from gwtool.machine import cpu_cores
 from gwtool.registration import NAMESPACE, registered_ids
+from gwtool.seeds import SEED_MAX
 from gwtool.runs.folder import config_text
 from gwtool.userfile import read_yaml_mapping, validation_message
 
@@ -31,6 +35,8 @@ FillMethod = Literal["wra", "policy", "mixed"]
 WRA_DEFAULT = (0.4, 0.2, 0.4)
 WRA_DISTAL = (0.6, 0.2, 0.2)
 GUIDEWIRE_ENV_ID = "gwtool/Guidewire-v0"
+OBS_SHAPE = (4, 84, 84)  # what the agent sees (uint8 stacked focus windows) and does (Discrete(3))
+N_ACTIONS = 3
 _ENV_ID = re.compile(rf"{NAMESPACE}/[A-Za-z][A-Za-z0-9_]*-v[0-9]+")
 PLANNED_STEPS_PER_EPISODE = 150  # beta anneals over episodes x this (paper P2: ~165 early, ~63 late)
 
@@ -49,7 +55,7 @@ class FillConfig(BaseModel):
     @field_validator("wra")
     @classmethod
     def _probabilities(cls, v: tuple[float, float, float]) -> tuple[float, float, float]:
-        if min(v) < 0 or abs(sum(v) - 1.0) > 1e-6:
+        if not all(math.isfinite(p) for p in v) or min(v) < 0 or abs(sum(v) - 1.0) > 1e-6:
             raise ValueError(f"must be three non-negative probabilities summing to 1, got {list(v)}")
         return v
 
@@ -69,7 +75,7 @@ class TaskConfig(BaseModel):
     phantom: str = "lad2d"
     stage: Stage = "proximal"
     targets: list[str] | None = None  # None: the phantom's targets of `stage`
-    seed: int = 0
+    seed: int = Field(0, ge=0, le=SEED_MAX)
     env_id: str = GUIDEWIRE_ENV_ID
     # GuidewireEnv's settings; another environment (env_id) gets only env.max_steps, as its step limit
     env: EnvConfig = Field(default_factory=EnvConfig)
@@ -127,7 +133,7 @@ class RunConfig(TaskConfig):
     checkpoint_every: int = Field(50, ge=1)  # episodes between resumable checkpoints
     trajectory_every: int = Field(10, ge=1)  # write the tip trajectory of every k-th episode
     log_every: int = Field(100, ge=1)  # updates averaged into one TensorBoard point of the loss terms
-    threads: int = Field(1, ge=1)  # torch intra-op threads (two collapse on a busy 2-core CPU)
+    threads: int = Field(1, ge=1)  # torch intra-op threads, at most the cores (two collapse on a busy 2-core CPU)
     agent: AgentConfig = Field(default_factory=AgentConfig)
     gwtool_version: str | None = None  # written by the run (config.yaml), informational
 
@@ -149,6 +155,19 @@ class RunConfig(TaskConfig):
         if isinstance(fill_steps, int) and isinstance(episodes, int):
             agent.setdefault("beta_steps", fill_steps + PLANNED_STEPS_PER_EPISODE * episodes)
         return {**data, "agent": agent}
+
+    @field_validator("threads")
+    @classmethod
+    def _threads_of_this_machine(cls, value: int) -> int:
+        if value > cpu_cores():
+            raise ValueError(f"{value} threads, but this machine gives this process {cpu_cores()} CPU cores")
+        return value
+
+    @field_validator("agent")
+    @classmethod
+    def _agent_fits_this_machine(cls, value: AgentConfig) -> AgentConfig:
+        check_fits(value, OBS_SHAPE, N_ACTIONS, with_replay=True)
+        return value
 
     @model_validator(mode="after")
     def _consistency(self) -> "RunConfig":

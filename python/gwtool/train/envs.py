@@ -14,10 +14,8 @@ import numpy as np
 
 import gwtool.env  # noqa: F401  (registers gwtool/Guidewire-v0)
 from gwtool.errors import GwtoolError
-from gwtool.train.config import TaskConfig
+from gwtool.train.config import N_ACTIONS, OBS_SHAPE, TaskConfig
 
-OBS_SHAPE = (4, 84, 84)
-N_ACTIONS = 3
 _PHASES = {"fill": 1, "train": 2, "eval": 3}
 
 
