@@ -212,8 +212,9 @@ def test_ctrl_c_then_resume_continues_with_identical_counters(tmp_path):
     cfg = tiny(env_id="gwtool/TestInterruptingToy-v0", episodes=10)
     first = train(cfg, out, progress=False)
     assert first.interrupted and first.counters.phase == "train" and 0 < first.counters.episode < 10
-    assert first.counters.interrupted_episodes in (0, 1)
     assert len(rows(out / "episodes.csv")) == first.counters.episode
+    # the episode in progress at Ctrl-C ran to its end: every training step is in a logged episode
+    assert sum(int(r["steps"]) for r in rows(out / "episodes.csv")) == first.counters.train_steps
     InterruptingToy.at = 10**9
     folder = RunFolder(out)
     resumed = Trainer(resume_config(folder), folder, resume=True, progress=False)
@@ -226,11 +227,48 @@ def test_ctrl_c_then_resume_continues_with_identical_counters(tmp_path):
     assert final.counters.updates == final.counters.train_steps // 4
 
 
+@pytest.mark.parametrize("at", [60 + 25, 30], ids=["in-a-training-episode", "in-a-fill-episode"])
+def test_ctrl_c_then_resume_is_identical_to_an_uninterrupted_run(tmp_path, at):
+    """Issue 10: after Ctrl-C the resumed run kept the unfinished episode's transitions and updates, so
+    most later episodes differed from an uninterrupted run. The episode in progress now ends first and
+    the checkpoint is at that boundary: every episode and every weight is the same."""
+    strip = (lambda t: [{k: v for k, v in r.items() if k != "wall_time_s"} for r in t])
+    InterruptingToy.at = 10**9
+    train(tiny(env_id="gwtool/TestInterruptingToy-v0", episodes=10), tmp_path / "whole", progress=False)
+    InterruptingToy.count, InterruptingToy.at = 0, at
+    first = train(tiny(env_id="gwtool/TestInterruptingToy-v0", episodes=10), tmp_path / "parts", progress=False)
+    assert first.interrupted
+    InterruptingToy.at = 10**9
+    train(None, tmp_path / "parts", resume=True, progress=False)
+    assert strip(rows(tmp_path / "parts" / "episodes.csv")) == strip(rows(tmp_path / "whole" / "episodes.csv"))
+    from gwtool.agent import read_checkpoint
+
+    whole, parts = (read_checkpoint(tmp_path / n / "model.pt") for n in ("whole", "parts"))
+    assert whole["updates"] == parts["updates"] > 0
+    for name, tensor in whole["online"].items():
+        assert torch.equal(tensor, parts["online"][name]), name
+
+
+def test_temp_files_of_killed_checkpoint_writes_are_removed(tmp_path):
+    """kill -9 during a checkpoint or model.pt write leaves its temp file (hundreds of MB in a default run);
+    the next write of that file removes such leftovers of its own name pattern, and nothing else."""
+    train(tiny(episodes=2), tmp_path / "r", progress=False)
+    ckpt, model = tmp_path / "r" / "checkpoints", tmp_path / "r"
+    stale = [ckpt / ".last.pt.k9x2ab_q.tmp", ckpt / ".last.pt.0000aaaa.tmp", model / ".model.pt.zz31kk00.tmp"]
+    kept = [ckpt / "last.pt.tmp", ckpt / ".last.pt.bak", ckpt / ".other.pt.abcdefgh.tmp", model / "notes.tmp"]
+    for f in stale + kept:
+        f.write_bytes(b"\0" * 1000)
+    train(None, tmp_path / "r", resume=True, episodes=3, progress=False)
+    assert not any(f.exists() for f in stale)
+    assert all(f.exists() for f in kept)
+
+
 def test_ctrl_c_during_fill_resumes_the_fill(tmp_path):
     out = tmp_path / "run"
     InterruptingToy.count, InterruptingToy.at = 0, 30
     first = train(tiny(env_id="gwtool/TestInterruptingToy-v0", episodes=2), out, progress=False)
-    assert first.interrupted and first.counters.phase == "fill" and first.counters.fill_steps == 30
+    # the fill episode in progress at step 30 runs to its end (or the fill budget of 60) before saving
+    assert first.interrupted and first.counters.phase == "fill" and 30 <= first.counters.fill_steps < 60
     InterruptingToy.at = 10**9
     final = train(None, out, resume=True, progress=False)
     assert final.counters.fill_steps == 60 and final.counters.episode == 2

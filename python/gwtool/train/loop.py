@@ -4,23 +4,25 @@ Order (paper "Training", Table 1): demonstrations go into permanent replay slots
 pre-trained on them alone (DQfD, 1,000 updates); the replay is then filled by WRA / the transferred
 policy with no updates; then each episode acts with the noisy network and updates every 4 steps.
 
-Ctrl-C (SIGINT) finishes the environment step in progress, stores it as truncated, saves a
-checkpoint and model.pt and returns; a second Ctrl-C aborts at once (the last checkpoint stays
-intact: every file is written atomically). An interrupted episode is not logged (its transitions stay
-in the replay, the last one marked truncated); `--resume` starts that episode number afresh, and an
-interrupted fill continues to its budget. What a resume restores exactly (checkpoints/last.pt):
+Ctrl-C (SIGINT) lets the episode in progress finish (a fill episode: to its end or the fill budget;
+in pre-training: the update in progress), then saves a checkpoint and model.pt at that boundary and
+returns; a second Ctrl-C aborts at once (the last checkpoint stays intact: every file is written
+atomically). So a run resumed after Ctrl-C, like one resumed after kill -9 from its last checkpoint,
+is update-for-update identical to an uninterrupted run. What a resume restores (checkpoints/last.pt):
   network, target network, optimiser state, noise buffers and the agent's noise generator;
   the whole replay incl. demonstrations, priorities, sum trees, n-step queue and sampling RNG
   (beta anneals with the replay's count of agent transitions, so the beta schedule continues);
   the counters (phase, demo transitions, pre-training updates, fill steps/episodes, episode,
   training steps, updates); the WRA generator, torch's global RNG and the loss statistics not yet
-  written to TensorBoard; episodes.csv is cut back to the checkpoint's episode count. The environment needs no stored RNG: each episode
-  resets it with a seed derived from (seed, phase, episode index) (gwtool.train.envs.episode_seed).
+  written to TensorBoard; episodes.csv is cut back to the checkpoint's episode count. The environment
+  needs no stored RNG: each episode resets it with a seed derived from (seed, phase, episode index)
+  (gwtool.train.envs.episode_seed).
 """
 
 from __future__ import annotations
 
 import signal
+import sys
 import time
 from collections import deque
 from dataclasses import asdict, dataclass, field
@@ -34,40 +36,21 @@ from torch.utils.tensorboard import SummaryWriter
 from gwtool import __version__
 from gwtool.demo.format import episode_paths, load_episode
 from gwtool.errors import GwtoolError
-from gwtool.fileio import atomic_open
+from gwtool.fileio import remove_stale_temps
 from gwtool.rollout import Actor, EpisodeRecord, Step, rollout
 from gwtool.runs import EpisodeLog, RunFolder, write_trajectory
 from gwtool.train.agent_io import build_agent, load_pretrained, phantom_identity, save_model
+from gwtool.train.checkpoint import Counters, read_state, write_state
 from gwtool.train.config import RunConfig, validate_config
 from gwtool.train.envs import episode_seed, make_env, tip_zone
 from gwtool.train.fill import ZoneMixedActor, fill_actor
 from gwtool.train.progress import RunProgress
 
-CHECKPOINT_FORMAT = "gwtool-train-state"
-CHECKPOINT_VERSION = 1
 SUCCESS_WINDOW = 100  # moving success rate over the last 100 episodes (Table 2's thresholds)
 
 
 class _Interrupted(Exception):
     """Raised inside the loop after a Ctrl-C once the state is consistent."""
-
-
-@dataclass
-class Counters:
-    """Progress of a run, saved in every checkpoint."""
-
-    phase: str = "pretrain"  # pretrain -> fill -> train -> done (demonstrations load at construction)
-    demo_episodes: int = 0
-    demo_transitions: int = 0
-    pretrain_updates: int = 0
-    fill_steps: int = 0
-    fill_episodes: int = 0
-    fill_policy_steps: int = 0
-    fill_wra_steps: int = 0
-    episode: int = 0  # completed training episodes (episodes.csv rows)
-    train_steps: int = 0  # environment steps after the fill (updates every update_every of them)
-    updates: int = 0  # gradient updates after the fill
-    interrupted_episodes: int = 0
 
 
 @dataclass
@@ -165,6 +148,8 @@ class Trainer:
         if self._stop:
             raise KeyboardInterrupt
         self._stop = True
+        print("Ctrl-C: finishing the episode in progress, then saving (Ctrl-C again stops at once, without saving)",
+              file=sys.stderr, flush=True)
 
     def _check_stop(self) -> None:
         if self._stop:
@@ -220,8 +205,8 @@ class Trainer:
                 self.counters.fill_steps += 1
                 self.bar.advance(task, 1)
 
-            rec, interrupted = self._episode("fill", self.counters.fill_episodes, actor, after_step,
-                                             limit=total - self.counters.fill_steps)
+            rec = self._episode("fill", self.counters.fill_episodes, actor, after_step,
+                                limit=total - self.counters.fill_steps)
             if isinstance(actor, ZoneMixedActor):
                 self.counters.fill_policy_steps += actor.counts["policy"]
                 self.counters.fill_wra_steps += actor.counts["wra"]
@@ -230,8 +215,6 @@ class Trainer:
                 self.counters.fill_policy_steps += rec.steps
             else:
                 self.counters.fill_wra_steps += rec.steps
-            if interrupted:
-                raise _Interrupted
 
     def _train(self) -> None:
         """Training episodes: noisy acting, an update every update_every steps, a row per episode."""
@@ -251,10 +234,7 @@ class Trainer:
             t0 = time.perf_counter()
             u0 = self.counters.updates
             number = self.counters.episode + 1
-            rec, interrupted = self._episode("train", number, self._act, after_step)
-            if interrupted:
-                self.counters.interrupted_episodes += 1
-                raise _Interrupted
+            rec = self._episode("train", number, self._act, after_step)
             wall = time.perf_counter() - t0
             self.counters.episode = number
             row = rec.row(number, wall)
@@ -274,25 +254,19 @@ class Trainer:
         return int(self.agent.act(obs))
 
     def _episode(self, phase: str, number: int, actor: Actor, after_step: Callable[[], None],
-                 limit: int | None = None) -> tuple[EpisodeRecord, bool]:
-        """One episode into the replay; `after_step` runs after each stored step; `limit` cuts it (fill budget).
-
-        Returns the episode's record and whether a Ctrl-C cut it short.
-        """
+                 limit: int | None = None) -> EpisodeRecord:
+        """One whole episode into the replay (a Ctrl-C waits for its end); `after_step` runs after each stored
+        step; `limit` cuts it (the fill budget: the last transition is stored as truncated)."""
         replay = self.agent.replay
-        interrupted = False
 
         def on_step(step: Step, record: EpisodeRecord) -> bool:
-            nonlocal interrupted
             cut = limit is not None and record.steps >= limit and not step.done
-            interrupted = self._stop and not step.done and not cut
-            replay.add(step.action, step.reward, step.obs[-1], step.terminated, step.truncated or cut or interrupted)
+            replay.add(step.action, step.reward, step.obs[-1], step.terminated, step.truncated or cut)
             after_step()
-            return cut or interrupted
+            return cut
 
-        record = rollout(self.env, actor, on_step, seed=episode_seed(self.cfg.seed, phase, number),
-                         on_reset=lambda obs, info: replay.start_episode(obs[-1]), zone_of=self.zone_of)
-        return record, interrupted
+        return rollout(self.env, actor, on_step, seed=episode_seed(self.cfg.seed, phase, number),
+                       on_reset=lambda obs, info: replay.start_episode(obs[-1]), zone_of=self.zone_of)
 
     # ------------------------------------------------------------------ logging
     def _record(self, phase: str, stats: dict[str, float]) -> None:
@@ -320,39 +294,30 @@ class Trainer:
 
     # ------------------------------------------------------------------ persistence
     def _save_checkpoint(self) -> None:
-        state = {
-            "format": CHECKPOINT_FORMAT,
-            "format_version": CHECKPOINT_VERSION,
+        write_state(self.folder.checkpoint, {
             "config": self.cfg.to_dict(),
             "counters": asdict(self.counters),
             "agent": self.agent.state_dict(include_replay=True),
             "wra_rng": self.rng.bit_generator.state,
             "torch_rng": torch.get_rng_state(),
             "pending_stats": self._stats,
-        }
-        with atomic_open(self.folder.checkpoint, "wb") as fh:
-            torch.save(state, fh)
+        })
 
     def _load_checkpoint(self) -> None:
         path = self.folder.checkpoint
+        state = read_state(path)
+        counters = Counters.from_dict(state["counters"], path)
+        self.agent.load_state_dict(state["agent"], path)
         try:
-            state = torch.load(path, map_location="cpu", weights_only=False)
-        except Exception as exc:  # a truncated or foreign file
-            raise GwtoolError(f"unreadable checkpoint ({type(exc).__name__})", path) from None
-        if not isinstance(state, dict) or state.get("format") != CHECKPOINT_FORMAT:
-            raise GwtoolError("not a gwtool training checkpoint", path)
-        if state.get("format_version") != CHECKPOINT_VERSION:
-            raise GwtoolError(f"checkpoint format version {state.get('format_version')} is not supported", path)
-        try:
-            self.agent.load_state_dict(state["agent"], path)
-        except GwtoolError as exc:
-            raise GwtoolError(str(exc), path) from None
-        self.counters = Counters(**state["counters"])
-        self.rng.bit_generator.state = state["wra_rng"]
-        torch.set_rng_state(state["torch_rng"])
+            self.rng.bit_generator.state = state["wra_rng"]
+            torch.set_rng_state(state["torch_rng"])
+        except (TypeError, ValueError, KeyError, RuntimeError) as exc:
+            raise GwtoolError(f"checkpoint random generator state is invalid ({type(exc).__name__})", path) from None
+        self.counters = counters
         self._stats = state.get("pending_stats", {})
 
     def _save_model(self) -> None:
+        remove_stale_temps(self.folder.model)  # left by a process killed while writing model.pt
         save_model(self.agent, self.folder.model, self.cfg, self.phantom_id, self.phantom_hash,
                    episodes=self.counters.episode)
 
@@ -363,9 +328,12 @@ def train(cfg: RunConfig | None, out: str | Path, resume: bool = False, episodes
     folder = RunFolder(Path(out))
     if resume:
         cfg = resume_config(folder)
-        if episodes is not None and episodes != cfg.episodes:
-            cfg = cfg.model_copy(update={"episodes": episodes})
+        if episodes is not None and episodes != cfg.episodes:  # checked before config.yaml changes
+            cfg = validate_config({**cfg.to_dict(), "episodes": episodes}, "--episodes")
         trainer = Trainer(cfg, folder, resume=True, progress=progress)
+        if cfg.episodes < trainer.counters.episode:
+            raise GwtoolError(f"--episodes {cfg.episodes} is fewer than the {trainer.counters.episode} episodes the run "
+                              "has trained", folder.path)
         folder.write_config(cfg.to_dict())
     else:
         if cfg is None:
