@@ -17,11 +17,17 @@ DEFERRED = {
     "gwtool.phantom.phantom": "the centreline pipeline (skan, numba) loads only when a phantom is built",
     "gwtool.phantom": "the image import pipeline (scikit-image, scipy.stats, skan, matplotlib) loads on first use",
     "gwtool.demo.minari_export": "minari is an optional dependency (pip install gwtool[minari])",
+    "gwtool.phantom.mesh_import": "vtk (for .vtk/.vtp surface models) is optional",
     "gwtool.registration": "`import gwtool` registers its environments without importing Gymnasium itself",
+    "gwtool.env.backend": "the robot backend (protocol, camera, tracker), built on this module's WireView, loads "
+                          "only for backend='robot://...'",
     "gwtool.rodsim": "owned by the physics core (its restructuring is under way)",
     "gwtool.rodsim.": "owned by the physics core (its restructuring is under way)",
-    "gwtool.recorder.server": "owned by the recorder server work (cv2 for the page's images)",
 }
+
+
+def _deferred(name: str) -> bool:
+    return any(name == k or (k.endswith(".") and name.startswith(k)) for k in DEFERRED)
 
 
 def _modules() -> dict[str, Path]:
@@ -34,11 +40,16 @@ def _modules() -> dict[str, Path]:
 
 
 def _imports(name: str, path: Path, mods: dict[str, Path]) -> tuple[set[str], list[tuple[int, str]]]:
-    """gwtool modules `name` imports (anywhere in the file) and the imports inside its functions."""
+    """gwtool modules `name` imports (at the top, and inside functions unless the module defers them on purpose)
+    and the imports inside its functions."""
     tree = ast.parse(path.read_text(encoding="utf-8"))
     package = name if path.name == "__init__.py" else name.rpartition(".")[0]
     targets, nested = set(), []
+    in_functions = {id(sub) for node in ast.walk(tree) if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef))
+                    for sub in ast.walk(node)}
     for node in ast.walk(tree):
+        if id(node) in in_functions and _deferred(name):
+            continue
         if isinstance(node, ast.ImportFrom):
             base = node.module or ""
             if node.level:
@@ -48,7 +59,7 @@ def _imports(name: str, path: Path, mods: dict[str, Path]) -> tuple[set[str], li
             targets |= {s for s in subs if s in mods} | ({base} if any(s not in mods for s in subs) else set())
         elif isinstance(node, ast.Import):
             targets |= {a.name for a in node.names}
-        if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
+        if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)) and not _deferred(name):
             nested += [(sub.lineno, ast.unparse(sub)) for sub in ast.walk(node)
                        if isinstance(sub, (ast.Import, ast.ImportFrom))]
     return {t for t in targets if t in mods and t != name}, nested
@@ -80,7 +91,5 @@ def test_imports_at_the_top_of_modules():
     mods = _modules()
     late = []
     for name, path in sorted(mods.items()):
-        if any(name == k or (k.endswith(".") and name.startswith(k)) for k in DEFERRED):
-            continue
         late += [f"{name}:{line}: {text}" for line, text in _imports(name, path, mods)[1]]
     assert not late, "imports inside functions:\n" + "\n".join(late)

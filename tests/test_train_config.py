@@ -82,8 +82,8 @@ def test_yaml_round_trip(tmp_path):
         ("epsiodes: 10\n", "invalid field epsiodes: Extra inputs are not permitted"),
         ("reset_head: true\n", "reset_head needs init"),
         ("fill: {method: mixed, policy_zones: [proximal]}\n", "needs init"),
-        ("- a\n- b\n", "config is not a mapping"),
-        ("episodes: [1, 2\n", "malformed YAML at line"),
+        ("- a\n- b\n", "config must be a mapping of field: value, not a list"),
+        ("episodes: [1, 2\n", "line 2: not valid YAML"),
     ],
 )
 def test_malformed_config_names_file_and_field(tmp_path, text, message):
@@ -95,7 +95,7 @@ def test_malformed_config_names_file_and_field(tmp_path, text, message):
 
 
 def test_missing_config_file(tmp_path):
-    with pytest.raises(GwtoolError, match="config not found"):
+    with pytest.raises(GwtoolError, match="file not found"):
         load_config(tmp_path / "none.yaml")
 
 

@@ -10,6 +10,7 @@ from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
 from gwtool.errors import GwtoolError
+from gwtool.fileio import check_output_folder
 
 
 def script(
@@ -28,6 +29,7 @@ def script(
 
     if episodes < 1:
         raise GwtoolError("--episodes must be at least 1")
+    check_output_folder(out)  # before any episode is recorded, so none is lost
     console = Console()
     env = GuidewireEnv(phantom=phantom, stage=None, targets=targets, device=device, seed=seed)
     names = resolve_targets(env.phantom, None, targets)

@@ -13,7 +13,7 @@ from rich.progress import track
 from rich.table import Table
 
 from gwtool.errors import GwtoolError
-from gwtool.fileio import atomic_write_text
+from gwtool.fileio import atomic_write_text, check_output_folder
 
 
 class Metric(str, Enum):
@@ -46,8 +46,7 @@ def _print_table(title: str, header: list[str], cells: list[list[str]]) -> None:
 
 def _out_dir(out: Path) -> Path:
     """The output folder, created if needed; a file in its place is a user error."""
-    if out.exists() and not out.is_dir():
-        raise GwtoolError("output path exists and is not a folder", out)
+    check_output_folder(out)
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
@@ -64,6 +63,8 @@ def summary(
     from gwtool.runs import load_runs
     from gwtool.stats.summary import display_table, summarise, to_csv, to_markdown
 
+    if out is not None:
+        check_output_folder(out)
     rows = summarise(load_runs(runs), window=window)
     header, cells = display_table(rows, window)
     _print_table(f"Run summary (success-rate window {window} episodes)", header, cells)
@@ -113,6 +114,13 @@ def plot(
     from gwtool.stats.plots import plot_learning_curves, plot_success_by_target, plot_trajectories
     from gwtool.runs import load_runs
 
+    from gwtool.stats.success import check_window
+
+    check_window(window)  # before the output folder is made
+    if per_phase < 0:
+        raise GwtoolError(f"--per-phase must be at least 0, not {per_phase}")
+
+    check_output_folder(out)
     loaded = load_runs(runs)
     out = _out_dir(out)
     written = plot_learning_curves(loaded, out, window) + plot_success_by_target(loaded, out, window)
@@ -136,6 +144,8 @@ def motion(
     from gwtool.stats.plots import plot_motion
     from gwtool.runs import load_runs
 
+    if out is not None:
+        check_output_folder(out)
     stats = motion_by_model(load_runs(runs), deadband, progress=not as_json)
     rows = [r for m, s in stats.items() for r in s.rows(m)]
     waits = [r for m, s in stats.items() for r in s.wait_rows(m)]

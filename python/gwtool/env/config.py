@@ -13,9 +13,8 @@ from typing import Any, Mapping
 
 from pydantic import TypeAdapter, ValidationError
 
-from gwtool.errors import GwtoolError
+from gwtool.errors import GwtoolError, validation_message
 from gwtool.rodsim import WireConfig
-from gwtool.userfile import validation_message
 
 # Settings older gwtool versions kept at the env level (run folders' config.yaml still hold them there).
 _MOVED_TO_WIRE = ("command_duration_s",)

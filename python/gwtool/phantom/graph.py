@@ -37,7 +37,8 @@ def radius_field(mask: np.ndarray) -> np.ndarray:
 
 
 def _sample(field: np.ndarray, xy: np.ndarray) -> np.ndarray:
-    return ndi.map_coordinates(field, [xy[:, 1], xy[:, 0]], order=1, mode="nearest")
+    """Field values at points given as (x, y[, z]) (the reverse of the array's index order)."""
+    return ndi.map_coordinates(field, xy[:, ::-1].T, order=1, mode="nearest")
 
 
 def _add_edge(g: nx.Graph, u, v, poly: np.ndarray) -> None:
@@ -90,7 +91,7 @@ def centreline_graph(mask: np.ndarray, radius: np.ndarray | None = None, params:
     for i in range(sk.n_paths):
         idx = sk.path(i)
         rc = sk.path_coordinates(i)
-        poly = np.column_stack([rc[:, 1], rc[:, 0]]).astype(float)
+        poly = rc[:, ::-1].astype(float)  # (x, y[, z]): a 3D volume works the same way
         for node in (idx[0], idx[-1]):
             if node not in g:
                 g.add_node(int(node), xy=poly[0] if node == idx[0] else poly[-1])
@@ -128,7 +129,7 @@ def centreline_graph(mask: np.ndarray, radius: np.ndarray | None = None, params:
         poly[0], poly[-1] = g.nodes[u]["xy"], g.nodes[v]["xy"]
         if len(poly) > 4:
             sig = min(p.smooth_sigma_px, len(poly) / 6)
-            sm = np.column_stack([gaussian_filter1d(poly[:, k], sig, mode="nearest") for k in range(2)])
+            sm = np.column_stack([gaussian_filter1d(poly[:, k], sig, mode="nearest") for k in range(poly.shape[1])])
             # keep the ends on their nodes, blending the smoothing in over a few px
             wgt = np.clip(np.minimum(np.arange(len(poly)), np.arange(len(poly))[::-1]) / (2 * sig), 0, 1)[:, None]
             poly = poly * (1 - wgt) + sm * wgt

@@ -10,7 +10,7 @@ import yaml
 
 from gwtool.errors import GwtoolError
 from gwtool.fileio import atomic_write_text, check_output_folder
-from gwtool.userfile import read_yaml_mapping
+from gwtool.yamlio import read_mapping
 
 
 @dataclass
@@ -75,7 +75,7 @@ class RunFolder:
 
     def read_config(self) -> dict[str, Any]:
         """config.yaml as a plain mapping ({} when the folder has none)."""
-        return read_yaml_mapping(self.config, "run config") if self.config.is_file() else {}
+        return read_mapping(self.config, "run config") if self.config.is_file() else {}  # bounded, no aliases
 
 
 def config_text(config: dict[str, Any]) -> str:

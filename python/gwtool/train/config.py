@@ -21,12 +21,14 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_valida
 from gwtool.agent.config import AgentConfig
 from gwtool.agent.footprint import check_fits
 from gwtool.env.config import EnvConfig
-from gwtool.errors import GwtoolError
+from gwtool.errors import GwtoolError, validation_message
 from gwtool.machine import cpu_cores
 from gwtool.registration import NAMESPACE, registered_ids
+from gwtool.robot.client import parse_robot_url
+from gwtool.robot.config import RobotConfig
 from gwtool.seeds import SEED_MAX
 from gwtool.runs.folder import config_text
-from gwtool.userfile import read_yaml_mapping, validation_message
+from gwtool.yamlio import read_mapping
 
 Stage = Literal["proximal", "medial", "distal"]
 FillMethod = Literal["wra", "policy", "mixed"]
@@ -79,6 +81,11 @@ class TaskConfig(BaseModel):
     env_id: str = GUIDEWIRE_ENV_ID
     # GuidewireEnv's settings; another environment (env_id) gets only env.max_steps, as its step limit
     env: EnvConfig = Field(default_factory=EnvConfig)
+    # where GuidewireEnv's wire lives: None, the simulator; "robot://HOST:PORT" (or robot+tcp://), a robot seen
+    # through `camera` (gwtool.camera.source.open_source; None: the robot's own stream) with the `robot` settings
+    backend: str | None = None
+    camera: str | int | None = None
+    robot: RobotConfig | None = None
 
     @model_validator(mode="before")
     @classmethod
@@ -103,6 +110,16 @@ class TaskConfig(BaseModel):
         if value not in known:
             raise ValueError(f"{value!r} is not a registered environment (gwtool environments: {', '.join(known)})")
         return value
+
+    @field_validator("backend")
+    @classmethod
+    def _robot_address(cls, value: str | None) -> str | None:
+        if value not in (None, "sim"):
+            try:
+                parse_robot_url(value)
+            except GwtoolError as exc:
+                raise ValueError(str(exc)) from None
+        return None if value == "sim" else value
 
     @field_validator("env", mode="before")
     @classmethod
@@ -184,7 +201,8 @@ class RunConfig(TaskConfig):
 
 
 _YAML_ORDER = ("model", "preset", "phantom", "stage", "targets", "episodes", "seed", "fill", "init", "reset_head", "demos",
-               "checkpoint_every", "trajectory_every", "log_every", "threads", "env_id", "env", "agent", "gwtool_version")
+               "checkpoint_every", "trajectory_every", "log_every", "threads", "env_id", "env", "backend", "camera",
+               "robot", "agent", "gwtool_version")
 
 
 def validate_config(data: dict[str, Any], source: object | None = None, kind: type[TaskConfig] = RunConfig):
@@ -199,7 +217,7 @@ def validate_config(data: dict[str, Any], source: object | None = None, kind: ty
 
 def read_yaml(path: str | Path) -> dict[str, Any]:
     """Read a run config YAML mapping; an unreadable or malformed file raises GwtoolError naming it."""
-    return read_yaml_mapping(path, "config")
+    return read_mapping(path, "config")
 
 
 def load_config(path: str | Path) -> RunConfig:

@@ -30,6 +30,8 @@ def make_env(cfg: TaskConfig) -> Any:
     if cfg.guidewire:
         kwargs: dict[str, Any] = dict(phantom=cfg.phantom, stage=cfg.stage, targets=cfg.targets, seed=cfg.seed,
                                       config=cfg.env)  # GuidewireEnv ends its episodes at env.max_steps itself
+        if cfg.backend is not None:
+            kwargs.update(backend=cfg.backend, camera=cfg.camera, robot=cfg.robot)
     else:
         kwargs = {"max_episode_steps": cfg.max_steps}
     try:
