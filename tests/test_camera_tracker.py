@@ -172,7 +172,7 @@ def test_registration_from_points_files_and_errors(tmp_path, lad2d):
         Registration.from_points(np.array([[0, 0], [1, 1], [2, 2], [3, 3]], float), corners, cam.size, ph)
     text = path.read_text()
     (tmp_path / "bad.yaml").write_text(text.replace("method: points", "method: magic"))
-    with pytest.raises(GwtoolError, match="bad.yaml: invalid registration: field method"):
+    with pytest.raises(GwtoolError, match="bad.yaml: registration: invalid field method"):
         Registration.load(tmp_path / "bad.yaml")
     (tmp_path / "singular.yaml").write_text("\n".join(
         line for line in text.splitlines()) .replace("homography:", "homography_x:"))

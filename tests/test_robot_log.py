@@ -67,7 +67,7 @@ def _bad(tmp_path, body: str, meta: dict | None = None):
 
 
 @pytest.mark.parametrize("rows,match", [
-    ("1,0,,18,64\n1,1,X,19,64\n", r"line 3: field command"),
+    ("1,0,,18,64\n1,1,X,19,64\n", r"line 3: invalid field command"),
     ("1,0,,18,64\n1,2,F,19,64\n", r"line 3: episode 1 step 2, expected step 1"),
     ("1,0,,18,64\n1,1,F,19,64\n1,1,F,20,64\n", r"line 4: .*expected step 2"),
     ("1,0,,18,64\n1,1,F,nan,64\n", r"line 3: tip_x_px must be a finite number"),
@@ -75,7 +75,7 @@ def _bad(tmp_path, body: str, meta: dict | None = None):
     ("1,0,F,18,64\n", r"line 2: .*step 0 \(the start position\) has an empty command"),
     ("2,0,,18,64\n1,0,,18,64\n", r"line 3: episode 1 after episode 2"),
     ("1,0,,18\n", r"line 2: 4 fields, the header has 5"),
-    ("0,0,,18,64\n", r"line 2: field episode"),
+    ("0,0,,18,64\n", r"line 2: invalid field episode"),
 ])
 def test_bad_rows(tmp_path, rows, match):
     path = _bad(tmp_path, "episode,step,command,tip_x_px,tip_y_px\n" + rows)
