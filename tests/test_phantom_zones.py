@@ -54,3 +54,29 @@ def test_tip_zone_info_zone_wins_and_missing_tip_gives_none(lad2d):
     assert zone({"tip_px": lad2d.targets["med-main"].position_px}) == "medial"
     assert zone({}) is None
     assert tip_zone(None)({"tip_px": np.zeros(2)}) is None
+
+
+def test_mixed_fill_policy_region_ends_at_the_transferred_models_targets(lad2d):
+    """M3's fill: P2's policy only where P2 acted (until its episodes ended in the proximal targets' goal
+    discs), WRA beyond, even inside the proximal zone (lad2d: prox-main at 109 px, the zone ends at 144 px)."""
+    from gwtool.train.fill import FillConfig, ZoneMixedActor, fill_actor, policy_reach_px
+
+    prox_main = lad2d.main_distance_px(lad2d.targets["prox-main"].position_px)
+    assert prox_main == pytest.approx(109.2, abs=1.0) and lad2d.zones["proximal"][1] == pytest.approx(144.0)
+    assert policy_reach_px(lad2d, ["proximal"]) == pytest.approx(prox_main - 6.0)  # the edge of prox-main's goal disc
+    med_main = lad2d.main_distance_px(lad2d.targets["med-main"].position_px)
+    assert policy_reach_px(lad2d, ["proximal", "medial"]) == pytest.approx(med_main - 6.0)
+    assert policy_reach_px(lad2d, ["proximal", "medial"]) < lad2d.zones["medial"][1]
+    assert policy_reach_px(lad2d, ["distal"]) > lad2d.zones["distal"][0] and policy_reach_px(None, ["proximal"]) is None
+
+    cfg = FillConfig(method="mixed", policy_zones=["proximal"])
+    actor = fill_actor(cfg, lambda o, i: 0, np.random.default_rng(0), tip_zone(lad2d), lad2d)
+    assert isinstance(actor, ZoneMixedActor)
+    actor.wra = lambda o, i: 2
+    path = np.asarray(lad2d.targets["med-main"].path_px, float)
+    arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(path, axis=0), axis=1))])
+    chosen = {d: actor(None, {"tip_px": path[np.argmin(np.abs(arc - d))]}) for d in (60, 100, 108, 140, 160)}
+    assert chosen == {60: 0, 100: 0, 108: 2, 140: 2, 160: 2}  # 0: policy, 2: WRA
+    assert actor.counts == {"policy": 2, "wra": 3}
+    whole_zone = ZoneMixedActor(lambda o, i: 0, lambda o, i: 2, ["proximal"], tip_zone(lad2d))  # no reach: the zone
+    assert whole_zone(None, {"tip_px": path[np.argmin(np.abs(arc - 140))]}) == 0

@@ -18,6 +18,8 @@ DEFERRED = {
     "gwtool.phantom": "the image import pipeline (scikit-image, scipy.stats, skan, matplotlib) loads on first use",
     "gwtool.demo.minari_export": "minari is an optional dependency (pip install gwtool[minari])",
     "gwtool.phantom.mesh_import": "vtk (for .vtk/.vtp surface models) is optional",
+    "gwtool.experiment": "the runner and the report (executors, stats, plotting) load on first use",
+    "gwtool.experiment.executors": "Ray is optional (pip install gwtool[ray])",
     "gwtool.registration": "`import gwtool` registers its environments without importing Gymnasium itself",
     "gwtool.env.backend": "the robot backend (protocol, camera, tracker), built on this module's WireView, loads "
                           "only for backend='robot://...'",

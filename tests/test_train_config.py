@@ -137,7 +137,8 @@ def test_config_yaml_of_a_run_written_by_the_previous_version(tmp_path):
     old = RunConfig().to_dict()
     old_env = {k: v for k, v in old["env"].items() if k != "wire"}
     old_env["command_duration_s"] = 0.1
-    old = {**{k: v for k, v in old.items() if k != "env"}, "max_steps": 300, "env": {**old_env, "max_steps": 500}}
+    old = {**{k: v for k, v in old.items() if k not in ("env", "agent")}, "max_steps": 300,
+           "env": {**old_env, "max_steps": 500}, "agent": {**old["agent"], "channels_last": True, "fused_step": True}}
     path = tmp_path / "config.yaml"
     path.write_text(yaml.safe_dump(old, sort_keys=False))
     cfg = load_config(path)

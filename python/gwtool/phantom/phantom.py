@@ -99,12 +99,9 @@ class Phantom:
             self._distance = CentrelineDistance(self.graph)
         return self._distance.distance(point_px, tg.edge, tg.index)
 
-    def zone_of(self, point_px) -> str | np.ndarray:
-        """Zone (proximal/medial/distal) of a point (2,) -> str, or of points (n, 2) -> (n,) str.
-
-        The paper's zones are intervals of path length along the main vessel (Figure 2a): the nearest
-        centreline point's distance along the main vessel decides, a side branch counting at its origin.
-        """
+    def main_distance_px(self, point_px) -> float | np.ndarray:
+        """Path distance (px) along the main vessel of the centreline point nearest a point (2,) -> float, or
+        points (n, 2) -> (n,): a side branch counts at its origin (the measure the zones are intervals of)."""
         if self._zone_index is None:
             points, dist = [], []
             for u, v, data in self.graph.edges(data=True):
@@ -115,7 +112,13 @@ class Phantom:
         tree, dist = self._zone_index
         p = np.asarray(point_px, float)
         along = dist[tree.query(p[..., :2])[1]]
-        if p.ndim == 1:
+        return float(along) if p.ndim == 1 else along
+
+    def zone_of(self, point_px) -> str | np.ndarray:
+        """Zone (proximal/medial/distal) of a point (2,) -> str, or of points (n, 2) -> (n,) str: the paper's
+        zones are intervals of path length along the main vessel (Figure 2a; `main_distance_px`)."""
+        along = self.main_distance_px(point_px)
+        if np.ndim(along) == 0:
             return zone_at_distance(float(along), self.zones)
         return np.array([zone_at_distance(float(d), self.zones) for d in along], dtype=str)
 

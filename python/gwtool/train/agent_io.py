@@ -12,9 +12,9 @@ from gwtool.train.config import N_ACTIONS, OBS_SHAPE, RunConfig, TaskConfig
 MODEL_FORMAT = "gwtool-model"
 
 
-def build_agent(cfg: RunConfig):
-    """A fresh RainbowAgent with replay for the run (observations (4, 84, 84) uint8, 3 actions)."""
-    return RainbowAgent(cfg.agent, OBS_SHAPE, N_ACTIONS, with_replay=True)
+def build_agent(cfg: RunConfig, device: str = "cpu"):
+    """A fresh RainbowAgent with replay for the run (observations (4, 84, 84) uint8, 3 actions) on `device`."""
+    return RainbowAgent(cfg.agent, OBS_SHAPE, N_ACTIONS, with_replay=True, device=device)
 
 
 def phantom_identity(phantom: Any, cfg: TaskConfig) -> tuple[str, str]:

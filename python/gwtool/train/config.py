@@ -18,6 +18,7 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
+from gwtool.agent.config import RETIRED as RETIRED_AGENT_SETTINGS
 from gwtool.agent.config import AgentConfig
 from gwtool.agent.footprint import check_fits
 from gwtool.env.config import EnvConfig
@@ -157,10 +158,11 @@ class RunConfig(TaskConfig):
     @model_validator(mode="before")
     @classmethod
     def _planned_agent(cls, data: Any) -> Any:
-        """Agent settings the file does not give: the run's seed and beta over the run's planned steps."""
+        """Agent settings the file does not give: the run's seed and beta over the run's planned steps (settings
+        earlier versions wrote and the update steps now decide, e.g. fused_step, are dropped)."""
         if not isinstance(data, dict) or isinstance(data.get("agent"), AgentConfig):
             return data
-        agent = dict(data.get("agent") or {})
+        agent = {k: v for k, v in dict(data.get("agent") or {}).items() if k not in RETIRED_AGENT_SETTINGS}
         unknown = sorted(set(agent) - {f.name for f in dataclasses.fields(AgentConfig)})
         if unknown:
             raise ValueError(f"invalid field agent.{unknown[0]}: unknown agent setting "

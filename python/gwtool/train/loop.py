@@ -74,7 +74,8 @@ class TrainResult:
 class Trainer:
     """One run: environment, agent, run folder, counters; `run()` executes the remaining phases."""
 
-    def __init__(self, cfg: RunConfig, folder: RunFolder, resume: bool = False, progress: bool = True) -> None:
+    def __init__(self, cfg: RunConfig, folder: RunFolder, resume: bool = False, progress: bool = True,
+                 device: str = "cpu") -> None:
         torch.set_num_threads(cfg.threads)
         torch.manual_seed(cfg.seed)
         self.cfg, self.folder, self.show_progress = cfg, folder, progress
@@ -83,7 +84,7 @@ class Trainer:
         self.phantom = getattr(base, "phantom", None)
         self.phantom_id, self.phantom_hash = phantom_identity(self.phantom, cfg)
         self.zone_of = tip_zone(self.phantom)
-        self.agent = build_agent(cfg)
+        self.agent = build_agent(cfg, device)
         self.rng = np.random.default_rng(np.random.SeedSequence([cfg.seed & 0xFFFFFFFF, 7]))
         self.counters = Counters()
         self._stop = False
@@ -193,7 +194,7 @@ class Trainer:
         """Initial replay fill of exactly fill.steps transitions; the last fill episode is cut (truncated)."""
         total = self.cfg.fill.steps
         policy = self._act if self.cfg.fill.method != "wra" else None
-        actor = fill_actor(self.cfg.fill, policy, self.rng, self.zone_of)
+        actor = fill_actor(self.cfg.fill, policy, self.rng, self.zone_of, self.phantom)
         task = self.bar.add("fill", total, self.counters.fill_steps)
         while self.counters.fill_steps < total:
             self._check_stop()
@@ -323,14 +324,17 @@ class Trainer:
 
 
 def train(cfg: RunConfig | None, out: str | Path, resume: bool = False, episodes: int | None = None,
-          progress: bool = True) -> TrainResult:
-    """Train one run into folder `out` (new, or continued with `resume`; `episodes` may extend a resumed run)."""
+          progress: bool = True, device: str = "cpu") -> TrainResult:
+    """Train one run into folder `out` (new, or continued with `resume`; `episodes` may extend a resumed run).
+
+    `device` places the networks ("cpu", "cuda", "auto"); it is not part of the run's config, so a run
+    started on a GPU resumes on a CPU and back."""
     folder = RunFolder(Path(out))
     if resume:
         cfg = resume_config(folder)
         if episodes is not None and episodes != cfg.episodes:  # checked before config.yaml changes
             cfg = validate_config({**cfg.to_dict(), "episodes": episodes}, "--episodes")
-        trainer = Trainer(cfg, folder, resume=True, progress=progress)
+        trainer = Trainer(cfg, folder, resume=True, progress=progress, device=device)
         if cfg.episodes < trainer.counters.episode:
             raise GwtoolError(f"--episodes {cfg.episodes} is fewer than the {trainer.counters.episode} episodes the run "
                               "has trained", folder.path)
@@ -339,7 +343,7 @@ def train(cfg: RunConfig | None, out: str | Path, resume: bool = False, episodes
         if cfg is None:
             raise GwtoolError("train() needs a config for a new run")
         folder.check_new()
-        trainer = Trainer(cfg, folder, progress=progress)  # validates env, agent, --init before writing anything
+        trainer = Trainer(cfg, folder, progress=progress, device=device)  # validates env, agent, --init before writing anything
         trainer.cfg = cfg = trainer.resolved_config()
         folder.check_new()
         folder.write_config(cfg.to_dict())
