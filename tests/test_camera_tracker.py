@@ -176,7 +176,7 @@ def test_registration_from_points_files_and_errors(tmp_path, lad2d):
         Registration.load(tmp_path / "bad.yaml")
     (tmp_path / "singular.yaml").write_text("\n".join(
         line for line in text.splitlines()) .replace("homography:", "homography_x:"))
-    with pytest.raises(GwtoolError, match="invalid registration: field homography"):
+    with pytest.raises(GwtoolError, match="registration: invalid field homography"):
         Registration.load(tmp_path / "singular.yaml")
     other = GuidewireEnv(phantom="rca3d", stage=None).phantom
     with pytest.raises(GwtoolError, match="registration is for phantom 'lad2d'"):
