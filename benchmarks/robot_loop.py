@@ -60,10 +60,10 @@ def main() -> None:
     args = ap.parse_args()
 
     from gwtool.env import GuidewireEnv
-    from gwtool.env.env import load_phantom
+    from gwtool.phantom.cache import load_cached
     from gwtool.robot.virtual import VirtualRobot
 
-    phantom = load_phantom(args.phantom)
+    phantom = load_cached(args.phantom)
     rng = np.random.default_rng(args.seed)
     actions = rng.choice(3, size=args.steps, p=WRA)
     with VirtualRobot(phantom, seed=args.seed) as robot:

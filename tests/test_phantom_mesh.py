@@ -72,7 +72,7 @@ def test_given_entry_turns_the_tree_around(stl):
 @pytest.mark.slow
 def test_mesh_phantom_loads_and_the_expert_reaches_its_main_targets(stl, tmp_path):
     from gwtool.env.env import GuidewireEnv
-    from gwtool.env.rollout import run_expert_episode
+    from gwtool.env.expert import run_expert_episode
 
     path, truth = stl
     out = tmp_path / "meshph"

@@ -20,13 +20,13 @@ try:
 except ImportError:
     pytest.skip("rodsim is not built", allow_module_level=True)
 
-from gwtool.env.env import load_phantom  # noqa: E402
+from gwtool.phantom.cache import load_cached  # noqa: E402
 from gwtool.robot.virtual import VirtualRobot, VirtualRobotConfig  # noqa: E402
 
 
 @pytest.fixture(scope="module")
 def phantom():
-    return load_phantom("lad2d")
+    return load_cached("lad2d")
 
 
 def test_urls():

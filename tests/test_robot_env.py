@@ -23,7 +23,7 @@ except ImportError:
 from conftest import subprocess_env  # noqa: E402
 from gwtool.cli.main import app  # noqa: E402
 from gwtool.env import ENV_ID, GuidewireEnv  # noqa: E402
-from gwtool.env.env import load_phantom  # noqa: E402
+from gwtool.phantom.cache import load_cached  # noqa: E402
 from gwtool.robot import protocol as P  # noqa: E402
 from gwtool.robot.log import read_log  # noqa: E402
 from gwtool.robot.safety import SafetyConfig, SafetyGuard  # noqa: E402
@@ -32,7 +32,7 @@ from gwtool.robot.virtual import VirtualRobot, VirtualRobotConfig  # noqa: E402
 
 @pytest.fixture(scope="module")
 def phantom():
-    return load_phantom("lad2d")
+    return load_cached("lad2d")
 
 
 @pytest.fixture()
@@ -141,7 +141,7 @@ def test_silent_robot_and_robot_only_limits(phantom):
         GuidewireEnv(phantom="lad2d", backend="carla://x")
     with pytest.raises(GwtoolError, match="only to a robot backend"):
         GuidewireEnv(phantom="lad2d", camera="0")
-    with pytest.raises(GwtoolError, match="invalid robot settings: field safety.max_commands_per_s"):
+    with pytest.raises(GwtoolError, match="robot settings: invalid field safety.max_commands_per_s"):
         GuidewireEnv(phantom="lad2d", backend="robot://127.0.0.1:9", robot={"safety": {"max_commands_per_s": 0}})
     with VirtualRobot(phantom, seed=0) as robot:
         env = GuidewireEnv(phantom="lad2d", seed=0, backend=robot.url)

@@ -15,13 +15,14 @@ import torch
 
 from gwtool.agent.toy import ToyGoalSideEnv
 from gwtool.errors import GwtoolError
-from gwtool.train.loop import Trainer, train
+from gwtool.train.config import TaskConfig
+from gwtool.train.loop import Trainer, resume_config, train
 from gwtool.train.presets import compose_config
-from gwtool.train.run import EPISODE_COLUMNS, RunFolder
+from gwtool.runs import EPISODE_COLUMNS, RunFolder
 from conftest import subprocess_env
 
 torch.set_num_threads(1)
-TOY = "gwtool.agent.toy:ToyGoalSideEnv"
+TOY = "gwtool/ToyGoalSide-v0"
 SMALL_AGENT = {"buffer_size": 2000, "hidden": 32, "precision": "fp32", "batch_size": 16, "pretrain_steps": 20}
 
 
@@ -72,16 +73,15 @@ class InterruptingToy(ToyGoalSideEnv):
         return super().step(action)
 
 
-for _id, _cls in (("gwtool-test/ZoneToy-v0", ZoneToy), ("gwtool-test/InterruptingToy-v0", InterruptingToy)):
+for _id, _cls in (("gwtool/TestZoneToy-v0", ZoneToy), ("gwtool/TestInterruptingToy-v0", InterruptingToy)):
     if _id not in gym.registry:
         gym.register(_id, entry_point=_cls)
 
 
 def test_tiny_run_end_to_end(tmp_path):
     cfg = tiny()
-    trainer = Trainer(cfg.model_copy(update={"agent": {**SMALL_AGENT, "seed": 0}}), RunFolder(tmp_path / "r"),
-                      progress=False)
-    RunFolder(tmp_path / "r").start_new(cfg)
+    trainer = Trainer(cfg, RunFolder(tmp_path / "r"), progress=False)
+    RunFolder(tmp_path / "r").write_config(cfg.to_dict())
     result = trainer.run()
     c = result.counters
     assert not result.interrupted and c.phase == "done" and c.episode == 8
@@ -144,8 +144,8 @@ def test_p1_demonstrations_pretraining_and_fill(tmp_path):
     cfg = tiny(preset="P1", demos=str(demos), episodes=2, yaml={"fill": {"steps": 40}})
     assert (cfg.model, cfg.fill.method) == ("P1", "wra")
     folder = RunFolder(tmp_path / "p1")
-    trainer = Trainer(cfg.model_copy(update={"agent": {**SMALL_AGENT, "seed": 0}}), folder, progress=False)
-    folder.start_new(cfg)
+    trainer = Trainer(cfg, folder, progress=False)
+    folder.write_config(cfg.to_dict())
     c = trainer.run().counters
     replay = trainer.agent.replay
     # demo slots present and permanent: every demonstration transition is still flagged and sampleable
@@ -164,9 +164,8 @@ def test_demos_from_another_phantom_rejected(tmp_path):
     ep = load_episode(demos / "episode_00001.npz")
     ep.phantom = "rca3d"
     save_episode(demos / "episode_00001.npz", ep)
-    cfg = compose_config("P1", demos=str(demos)).model_copy(update={"env_id": TOY})
-    trainer = Trainer(cfg.model_copy(update={"agent": dict(SMALL_AGENT), "demos": None}), RunFolder(tmp_path / "x"),
-                      progress=False)
+    cfg = compose_config("P1", {"agent": SMALL_AGENT}, demos=str(demos)).model_copy(update={"env_id": TOY})
+    trainer = Trainer(cfg.model_copy(update={"demos": None}), RunFolder(tmp_path / "x"), progress=False)
     trainer.cfg = cfg.model_copy(update={"env_id": "gwtool/Guidewire-v0"})  # pretend: the phantom check applies
     with pytest.raises(GwtoolError, match="recorded on phantom 'rca3d'"):
         trainer._load_demos()
@@ -189,14 +188,14 @@ def _fresh_model(tmp_path, env_id):
 
 
 def test_mixed_fill_by_zone(tmp_path):
-    env_id = "gwtool-test/ZoneToy-v0"
+    env_id = "gwtool/TestZoneToy-v0"
     init = _fresh_model(tmp_path, env_id)
     cfg = tiny(env_id=env_id, init=str(init), fill_method="mixed", fill_steps=80, stage="medial", episodes=1)
     assert cfg.fill.policy_zones == ["proximal"]
     ZoneToy.zones_seen = []
     folder = RunFolder(tmp_path / "m3")
     trainer = Trainer(cfg, folder, progress=False)
-    folder.start_new(cfg)
+    folder.write_config(cfg.to_dict())
     c = trainer.run().counters
     fill_zones = ZoneToy.zones_seen[:80]
     assert c.fill_steps == 80 and c.fill_policy_steps + c.fill_wra_steps == 80
@@ -210,14 +209,15 @@ def test_mixed_fill_by_zone(tmp_path):
 def test_ctrl_c_then_resume_continues_with_identical_counters(tmp_path):
     out = tmp_path / "run"
     InterruptingToy.count, InterruptingToy.at = 0, 60 + 25  # during the training episodes, after the fill
-    cfg = tiny(env_id="gwtool-test/InterruptingToy-v0", episodes=10)
+    cfg = tiny(env_id="gwtool/TestInterruptingToy-v0", episodes=10)
     first = train(cfg, out, progress=False)
     assert first.interrupted and first.counters.phase == "train" and 0 < first.counters.episode < 10
-    assert first.counters.interrupted_episodes in (0, 1)
     assert len(rows(out / "episodes.csv")) == first.counters.episode
+    # the episode in progress at Ctrl-C ran to its end: every training step is in a logged episode
+    assert sum(int(r["steps"]) for r in rows(out / "episodes.csv")) == first.counters.train_steps
     InterruptingToy.at = 10**9
     folder = RunFolder(out)
-    resumed = Trainer(folder.resume_config(), folder, resume=True, progress=False)
+    resumed = Trainer(resume_config(folder), folder, resume=True, progress=False)
     assert asdict(resumed.counters) == asdict(first.counters)
     assert resumed.agent.updates == first.counters.updates
     assert resumed.agent.replay.agent_steps == 60 + first.counters.train_steps
@@ -227,11 +227,48 @@ def test_ctrl_c_then_resume_continues_with_identical_counters(tmp_path):
     assert final.counters.updates == final.counters.train_steps // 4
 
 
+@pytest.mark.parametrize("at", [60 + 25, 30], ids=["in-a-training-episode", "in-a-fill-episode"])
+def test_ctrl_c_then_resume_is_identical_to_an_uninterrupted_run(tmp_path, at):
+    """Issue 10: after Ctrl-C the resumed run kept the unfinished episode's transitions and updates, so
+    most later episodes differed from an uninterrupted run. The episode in progress now ends first and
+    the checkpoint is at that boundary: every episode and every weight is the same."""
+    strip = (lambda t: [{k: v for k, v in r.items() if k != "wall_time_s"} for r in t])
+    InterruptingToy.at = 10**9
+    train(tiny(env_id="gwtool/TestInterruptingToy-v0", episodes=10), tmp_path / "whole", progress=False)
+    InterruptingToy.count, InterruptingToy.at = 0, at
+    first = train(tiny(env_id="gwtool/TestInterruptingToy-v0", episodes=10), tmp_path / "parts", progress=False)
+    assert first.interrupted
+    InterruptingToy.at = 10**9
+    train(None, tmp_path / "parts", resume=True, progress=False)
+    assert strip(rows(tmp_path / "parts" / "episodes.csv")) == strip(rows(tmp_path / "whole" / "episodes.csv"))
+    from gwtool.agent import read_checkpoint
+
+    whole, parts = (read_checkpoint(tmp_path / n / "model.pt") for n in ("whole", "parts"))
+    assert whole["updates"] == parts["updates"] > 0
+    for name, tensor in whole["online"].items():
+        assert torch.equal(tensor, parts["online"][name]), name
+
+
+def test_temp_files_of_killed_checkpoint_writes_are_removed(tmp_path):
+    """kill -9 during a checkpoint or model.pt write leaves its temp file (hundreds of MB in a default run);
+    the next write of that file removes such leftovers of its own name pattern, and nothing else."""
+    train(tiny(episodes=2), tmp_path / "r", progress=False)
+    ckpt, model = tmp_path / "r" / "checkpoints", tmp_path / "r"
+    stale = [ckpt / ".last.pt.k9x2ab_q.tmp", ckpt / ".last.pt.0000aaaa.tmp", model / ".model.pt.zz31kk00.tmp"]
+    kept = [ckpt / "last.pt.tmp", ckpt / ".last.pt.bak", ckpt / ".other.pt.abcdefgh.tmp", model / "notes.tmp"]
+    for f in stale + kept:
+        f.write_bytes(b"\0" * 1000)
+    train(None, tmp_path / "r", resume=True, episodes=3, progress=False)
+    assert not any(f.exists() for f in stale)
+    assert all(f.exists() for f in kept)
+
+
 def test_ctrl_c_during_fill_resumes_the_fill(tmp_path):
     out = tmp_path / "run"
     InterruptingToy.count, InterruptingToy.at = 0, 30
-    first = train(tiny(env_id="gwtool-test/InterruptingToy-v0", episodes=2), out, progress=False)
-    assert first.interrupted and first.counters.phase == "fill" and first.counters.fill_steps == 30
+    first = train(tiny(env_id="gwtool/TestInterruptingToy-v0", episodes=2), out, progress=False)
+    # the fill episode in progress at step 30 runs to its end (or the fill budget of 60) before saving
+    assert first.interrupted and first.counters.phase == "fill" and 30 <= first.counters.fill_steps < 60
     InterruptingToy.at = 10**9
     final = train(None, out, resume=True, progress=False)
     assert final.counters.fill_steps == 60 and final.counters.episode == 2
@@ -252,7 +289,7 @@ def test_eval_writes_episodes_csv(tmp_path):
     from gwtool.train.evaluate import evaluate
 
     train(tiny(episodes=2), tmp_path / "r", progress=False)
-    summary = evaluate(tmp_path / "r" / "model.pt", tmp_path / "ev", env_id=TOY, episodes=5, max_steps=20,
+    summary = evaluate(tmp_path / "r" / "model.pt", tmp_path / "ev", TaskConfig(env_id=TOY, max_steps=20), episodes=5,
                        progress=False)
     table = rows(tmp_path / "ev" / "episodes.csv")
     assert len(table) == 5 and summary.episodes == 5
@@ -263,9 +300,9 @@ def test_eval_writes_episodes_csv(tmp_path):
 def test_eval_rejects_model_of_another_phantom(tmp_path):
     from gwtool.train.evaluate import evaluate
 
-    init = _fresh_model(tmp_path, "gwtool-test/ZoneToy-v0")
-    with pytest.raises(GwtoolError, match="trained on phantom 'gwtool-test/ZoneToy-v0'"):
-        evaluate(init, tmp_path / "ev", env_id=TOY, episodes=1, progress=False)
+    init = _fresh_model(tmp_path, "gwtool/TestZoneToy-v0")
+    with pytest.raises(GwtoolError, match="trained on phantom 'gwtool/TestZoneToy-v0'"):
+        evaluate(init, tmp_path / "ev", TaskConfig(env_id=TOY), episodes=1, progress=False)
 
 
 def test_checkpoint_mismatch_exits_2_through_cli(tmp_path):
@@ -286,7 +323,7 @@ def test_checkpoint_mismatch_exits_2_through_cli(tmp_path):
     bad = tmp_path / "bad.yaml"
     bad.write_text("episodes: many\n")
     res = CliRunner().invoke(app, ["train", "--config", str(bad)])
-    assert res.exit_code == 2 and "field 'episodes'" in res.output and str(bad) in res.output
+    assert res.exit_code == 2 and "invalid field episodes" in res.output and str(bad) in res.output
 
 
 def test_finished_run_extended_by_resume(tmp_path):
@@ -388,7 +425,7 @@ def test_policy_fill_and_transfer_with_head_reset(tmp_path):
     trainer = Trainer(cfg, RunFolder(tmp_path / "m2"), progress=False)
     online = trainer.agent.online.state_dict()
     assert all(torch.equal(online[k], source[k]) for k in source)  # transfer: identical networks
-    RunFolder(tmp_path / "m2").start_new(cfg)
+    RunFolder(tmp_path / "m2").write_config(cfg.to_dict())
     c = trainer.run().counters
     assert (c.fill_policy_steps, c.fill_wra_steps) == (60, 0)
 

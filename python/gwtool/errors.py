@@ -14,10 +14,11 @@ class GwtoolError(Exception):
 
 
 def validation_message(exc) -> str:
-    """A pydantic ValidationError as one line: "field a.b: message" per error, joined by "; "."""
-    parts = []
-    for err in exc.errors():
-        loc = ".".join(str(p) for p in err["loc"])
-        msg = err["msg"].removeprefix("Value error, ")
-        parts.append(f"field {loc}: {msg}" if loc else msg)
-    return "; ".join(parts)
+    """A pydantic ValidationError on one line, "invalid field a.b: problem (3 errors)": the first error named
+    (a check of the whole model, with no field, gives its problem alone). The one formatting of pydantic
+    errors in gwtool (gwtool.yamlio adds the field's line)."""
+    err = exc.errors()[0]
+    loc = ".".join(str(p) for p in err["loc"])
+    msg = err["msg"].removeprefix("Value error, ").removeprefix("Assertion failed, ")
+    more = f" ({exc.error_count()} errors)" if exc.error_count() > 1 else ""
+    return (f"invalid field {loc}: {msg}" if loc else msg) + more

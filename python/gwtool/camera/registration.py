@@ -15,10 +15,14 @@ from typing import Literal
 
 import cv2
 import numpy as np
+import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
 
 from gwtool.errors import GwtoolError, validation_message
 from gwtool.fileio import atomic_write_text
+from gwtool.phantom.image_io import read_image
+from gwtool.phantom.render import render_photo
+from gwtool.yamlio import read_mapping
 
 FORMAT = "gwtool-registration"
 VERSION = 1
@@ -32,14 +36,11 @@ def reference_image(phantom) -> np.ndarray:
     folder = getattr(phantom, "folder", None)
     name = getattr(doc, "image", None) or "image.png"
     if folder is not None and (Path(folder) / name).is_file():
-        from gwtool.phantom.image_io import read_image
-
         img = read_image(Path(folder) / name)
         if img.shape[:2] == mask.shape:
             if img.ndim == 2:
                 img = np.repeat(img[..., None], 3, axis=2)
             return (np.clip(img[..., ::-1], 0, 1) * 255 + 0.5).astype(np.uint8)
-    from gwtool.phantom.render import render_photo
 
     return np.ascontiguousarray(render_photo(mask.astype(np.float32))[..., ::-1])
 
@@ -175,20 +176,16 @@ class Registration:
                                camera_points_px=pts(self.camera_points), phantom_points_px=pts(self.phantom_points))
 
     def save(self, path: str | Path) -> Path:
-        import yaml
-
         atomic_write_text(path, yaml.safe_dump(self.to_doc().model_dump(mode="json"), sort_keys=False))
         return Path(path)
 
     @classmethod
     def load(cls, path: str | Path) -> "Registration":
         """Read registration.yaml; GwtoolError naming the file and the field for anything invalid."""
-        from gwtool.train.config import read_yaml
-
         try:
-            doc = RegistrationDoc.model_validate(read_yaml(path))
+            doc = RegistrationDoc.model_validate(read_mapping(path, "registration"))
         except ValidationError as exc:
-            raise GwtoolError(f"invalid registration: {validation_message(exc)}", path) from None
+            raise GwtoolError(f"registration: {validation_message(exc)}", path) from None
         cam = None if doc.camera_points_px is None else np.asarray(doc.camera_points_px, float)
         ph = None if doc.phantom_points_px is None else np.asarray(doc.phantom_points_px, float)
         return cls(np.asarray(doc.homography, float), doc.camera_size_px, doc.phantom_size_px, doc.method, doc.rms_px,

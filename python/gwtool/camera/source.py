@@ -17,6 +17,7 @@ import cv2
 import numpy as np
 
 from gwtool.errors import GwtoolError
+from gwtool.phantom.image_io import read_image
 from gwtool.robot import protocol as P
 from gwtool.robot.client import TcpChannel, parse_robot_url
 
@@ -77,8 +78,6 @@ class FolderSource:
 
 def read_frame(path: str | Path) -> np.ndarray:
     """One image file as a BGR uint8 frame (size-checked, one-line errors naming the file)."""
-    from gwtool.phantom.image_io import read_image
-
     img = read_image(path)  # float32 RGB or grey in [0, 1]
     img = np.repeat(img[..., None], 3, axis=2) if img.ndim == 2 else img[..., ::-1]
     return (np.clip(img, 0, 1) * 255 + 0.5).astype(np.uint8)

@@ -6,6 +6,11 @@ from pathlib import Path
 from typing import Optional
 
 import typer
+from rich.console import Console
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+from gwtool.errors import GwtoolError
+from gwtool.fileio import check_output_folder
 
 
 def script(
@@ -18,19 +23,15 @@ def script(
     device: Optional[str] = typer.Option(None, help="Device preset name or YAML file (default: the bundled default wire)."),
 ) -> None:
     """Let the scripted expert perform episodes and write the successful ones as demonstration files."""
-    from rich.console import Console
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
-
     from gwtool.demo.script import script_demos
-    from gwtool.env.env import load_phantom, resolve_targets
-    from gwtool.errors import GwtoolError
-    from gwtool.fileio import check_output_folder
+    from gwtool.env.env import resolve_targets
+    from gwtool.phantom.cache import load_cached
 
     if episodes < 1:
         raise GwtoolError("--episodes must be at least 1")
     check_output_folder(out)  # before any episode is recorded, so none is lost
     console = Console()
-    names = resolve_targets(load_phantom(phantom), None, targets)
+    names = resolve_targets(load_cached(phantom), None, targets)
     with Progress(TextColumn("scripted demonstrations {task.description}"), BarColumn(), MofNCompleteColumn(),
                   TimeElapsedColumn(), console=console) as progress:
         task = progress.add_task("", total=max(episodes, 0) * len(names))

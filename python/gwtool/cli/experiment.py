@@ -8,6 +8,8 @@ from typing import Optional
 
 import typer
 
+from gwtool.errors import GwtoolError
+
 
 class ExecutorKind(str, Enum):
     local = "local"
@@ -21,8 +23,6 @@ class DeviceKind(str, Enum):
 
 
 def _seeds(text: str | None) -> list[int] | None:
-    from gwtool.errors import GwtoolError
-
     if text is None:
         return None
     try:

@@ -2,10 +2,17 @@
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 from typing import Optional
 
 import typer
+from rich.console import Console
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+from rich.table import Table
+
+from gwtool.cli.options import check_seed
+from gwtool.fileio import atomic_write_bytes, atomic_write_text, check_output_folder
 
 
 def navigate(
@@ -16,40 +23,37 @@ def navigate(
     device: Optional[str] = typer.Option(None, help="Device preset name or YAML file (default: the bundled default wire)."),
 ) -> None:
     """Drive the wire through the phantom with the scripted expert and picture the path it took."""
-    import json
-
     import cv2
-    from rich.console import Console
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
-    from rich.table import Table
 
     from gwtool.env.env import GuidewireEnv, resolve_targets
-    from gwtool.env.rollout import path_picture, run_expert_episode
-    from gwtool.fileio import atomic_write_bytes, atomic_write_text, check_output_folder
+    from gwtool.env.expert import run_expert_episode
+    from gwtool.env.render import path_picture
 
+    check_seed(seed)
     check_output_folder(out)
     console = Console()
     env = GuidewireEnv(phantom=phantom, stage=None, targets=target, device=device, seed=seed)
     names = resolve_targets(env.phantom, None, target)
-    episodes = []
+    episodes, wires = [], []
     with Progress(TextColumn("navigating {task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
                   console=console) as progress:
         task = progress.add_task("", total=len(names))
         for k, name in enumerate(names):
             progress.update(task, description=name)
             episodes.append(run_expert_episode(env, name, seed + k))
+            wires.append(env.wire_px())
             progress.advance(task)
     rows = [
         {
             "target": ep.target, "success": ep.success, "steps": ep.steps, "terminal_reason": ep.info.get("terminal_reason", ""),
-            "operating_time_s": round(ep.operating_time_s, 3), "wall_time_s": round(ep.wall_time_s, 3),
+            "operating_time_s": round(ep.operating_time_s, 3), "wall_time_s": round(ep.env_wall_time_s, 3),
             "total_reward": round(ep.total_reward, 4), "max_wall_force_n": float(ep.max_wall_force),
             "final_tip_px": [round(float(v), 2) for v in ep.tip_px[-1]],
             "path_distance_px": round(float(ep.info.get("path_distance_px", float("nan"))), 2), "seed": ep.seed,
         }
         for ep in episodes
     ]
-    img = path_picture(env, episodes)
+    img = path_picture(env, episodes, wires)
     ok, png = cv2.imencode(".png", cv2.cvtColor(img, cv2.COLOR_RGB2BGR))
     atomic_write_bytes(out / "path.png", png.tobytes())
     summary = {"phantom": str(env.phantom.id), "phantom_hash": str(env.phantom.hash), "seed": seed,

@@ -8,6 +8,12 @@ from pathlib import Path
 from typing import List, Optional
 
 import typer
+from rich.console import Console
+from rich.progress import track
+from rich.table import Table
+
+from gwtool.errors import GwtoolError
+from gwtool.fileio import atomic_write_text, check_output_folder
 
 
 class Metric(str, Enum):
@@ -30,9 +36,6 @@ class ZeroMethod(str, Enum):
 
 
 def _print_table(title: str, header: list[str], cells: list[list[str]]) -> None:
-    from rich.console import Console
-    from rich.table import Table
-
     table = Table(title=title, show_lines=False)
     for h in header:
         table.add_column(h, overflow="fold")
@@ -43,9 +46,6 @@ def _print_table(title: str, header: list[str], cells: list[list[str]]) -> None:
 
 def _out_dir(out: Path) -> Path:
     """The output folder, created if needed; a file in its place is a user error."""
-    from gwtool.errors import GwtoolError
-    from gwtool.fileio import check_output_folder
-
     check_output_folder(out)
     try:
         out.mkdir(parents=True, exist_ok=True)
@@ -60,13 +60,10 @@ def summary(
     window: int = typer.Option(100, help="Moving window (episodes) of the success rate."),
 ) -> None:
     """Table 2: success-rate milestones, steps / operating time / reward over first 100, last 100, last 500."""
-    from gwtool.fileio import atomic_write_text
-    from gwtool.stats.runs import load_runs
+    from gwtool.runs import load_runs
     from gwtool.stats.summary import display_table, summarise, to_csv, to_markdown
 
     if out is not None:
-        from gwtool.fileio import check_output_folder
-
         check_output_folder(out)
     rows = summarise(load_runs(runs), window=window)
     header, cells = display_table(rows, window)
@@ -90,7 +87,7 @@ def compare(
 ) -> None:
     """Paired Wilcoxon signed-rank test of A against B (d = A - B), significant at p < 0.001."""
     from gwtool.stats.compare import compare_runs
-    from gwtool.stats.runs import load_run
+    from gwtool.runs import load_run
 
     runs_a = [load_run(p) for p in [run_a, *also_a]]
     runs_b = [load_run(p) for p in [run_b, *also_b]]
@@ -114,19 +111,14 @@ def plot(
     per_phase: int = typer.Option(5, help="Trajectories drawn per phase (early, middle, late)."),
 ) -> None:
     """Figure 4 (success rate overall and per target, steps, reward per episode), Figure 5 (tip trajectories)."""
-    from rich.progress import track
-
     from gwtool.stats.plots import plot_learning_curves, plot_success_by_target, plot_trajectories
-    from gwtool.stats.runs import load_runs
+    from gwtool.runs import load_runs
 
     from gwtool.stats.success import check_window
 
     check_window(window)  # before the output folder is made
     if per_phase < 0:
-        from gwtool.errors import GwtoolError
-
         raise GwtoolError(f"--per-phase must be at least 0, not {per_phase}")
-    from gwtool.fileio import check_output_folder
 
     check_output_folder(out)
     loaded = load_runs(runs)
@@ -148,14 +140,11 @@ def motion(
     as_json: bool = typer.Option(False, "--json", help="Print the rows as one JSON object."),
 ) -> None:
     """Figure 6c/d: visible tip displacement per command (F/B/R) per zone, and commands before moving."""
-    from gwtool.fileio import atomic_write_text
     from gwtool.stats.motion import DISPLACEMENT_BINS, WAIT_BINS, motion_by_model
     from gwtool.stats.plots import plot_motion
-    from gwtool.stats.runs import load_runs
+    from gwtool.runs import load_runs
 
     if out is not None:
-        from gwtool.fileio import check_output_folder
-
         check_output_folder(out)
     stats = motion_by_model(load_runs(runs), deadband, progress=not as_json)
     rows = [r for m, s in stats.items() for r in s.rows(m)]

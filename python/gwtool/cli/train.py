@@ -2,12 +2,15 @@
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 from typing import Optional
 
 import typer
 
+from gwtool.cli.options import check_seed
 from gwtool.errors import GwtoolError
+from gwtool.fileio import check_output_folder
 
 
 def parse_wra(text: str | None) -> list[float] | None:
@@ -18,8 +21,8 @@ def parse_wra(text: str | None) -> list[float] | None:
         values = [float(v) for v in text.split(",")]
     except ValueError:
         values = []
-    if len(values) != 3:
-        raise GwtoolError(f"--wra wants three comma-separated probabilities F,B,R, got {text!r}")
+    if len(values) != 3 or not all(math.isfinite(v) for v in values):
+        raise GwtoolError(f"--wra wants three comma-separated finite probabilities F,B,R, got {text!r}")
     return values
 
 
@@ -70,6 +73,7 @@ def register(app: typer.Typer, phantom_app: typer.Typer | None = None, demo_app:
         from gwtool.train.loop import train
         from gwtool.train.presets import compose_config
 
+        check_seed(seed)
         options = dict(phantom=phantom, stage=stage, init=str(init) if init else None, reset_head=reset_head,
                        demos=str(demos) if demos else None, fill_method=fill, fill_steps=fill_steps,
                        wra=parse_wra(wra), episodes=episodes, seed=seed)
@@ -78,9 +82,10 @@ def register(app: typer.Typer, phantom_app: typer.Typer | None = None, demo_app:
                 raise GwtoolError("--resume needs --out RUN (the run folder to continue)")
             if config is not None:
                 raise GwtoolError("--config does not apply to --resume: the run keeps its own config.yaml")
-            from gwtool.train.run import RunFolder
+            from gwtool.runs import RunFolder
+            from gwtool.train.loop import resume_config
 
-            check_resume_options(RunFolder(out).resume_config().to_dict(), {**options, "preset": preset})
+            check_resume_options(resume_config(RunFolder(out)).to_dict(), {**options, "preset": preset})
             result = train(None, out, resume=True, episodes=episodes, progress=progress)
         else:
             yaml_data = read_yaml(config) if config else None
@@ -103,9 +108,15 @@ def register(app: typer.Typer, phantom_app: typer.Typer | None = None, demo_app:
         progress: bool = typer.Option(True, help="Show a progress bar."),
     ) -> None:
         """Greedy evaluation with the mean weights: writes episodes.csv and summary.json, prints a summary."""
+        from gwtool.train.config import TaskConfig, validate_config
         from gwtool.train.evaluate import evaluate
 
+        check_seed(seed)
+        if episodes < 1:
+            raise GwtoolError(f"--episodes must be at least 1, got {episodes}")
+        task = validate_config({"phantom": phantom, "stage": stage, "seed": seed, "max_steps": max_steps},
+                               kind=TaskConfig)
         out = out or model.parent / f"eval-{stage}"
-        summary = evaluate(model, out, phantom=phantom, stage=stage, episodes=episodes, seed=seed, max_steps=max_steps,
-                           progress=progress)
+        check_output_folder(out)
+        summary = evaluate(model, out, task, episodes=episodes, progress=progress)
         typer.echo(summary.text())

@@ -19,6 +19,8 @@ from pathlib import Path
 from typing import Iterator
 
 import numpy as np
+from gymnasium import spaces
+from tqdm import tqdm
 
 from gwtool import __version__
 from gwtool.demo.format import DemoEpisode, episode_paths, load_episode
@@ -69,7 +71,6 @@ def _load(directory: Path, include_aborted: bool, progress: bool) -> list[tuple[
     if not paths:
         hint = "" if include_aborted else " (aborted episodes are left out unless --include-aborted)"
         raise GwtoolError(f"no demonstration episodes (episode_*.npz) to export{hint}", directory)
-    from tqdm import tqdm
 
     # leave=False: a bad file's one-line error is not glued to the end of a half-drawn bar
     with tqdm(paths, desc="reading demonstrations", unit="ep", disable=not progress, leave=False) as bar:
@@ -110,8 +111,6 @@ def _buffer(index: int, ep: DemoEpisode):
 
 
 def _spaces(frame_shape: tuple[int, ...]):
-    from gymnasium import spaces
-
     obs = spaces.Box(0, 255, (FRAME_STACK, *frame_shape), np.uint8)
     return obs, spaces.Discrete(N_ACTIONS)
 

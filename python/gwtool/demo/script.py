@@ -12,7 +12,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable
 
+from gwtool.demo.format import episode_paths, load_episode, next_episode_path, save_episode
+from gwtool.env.env import GuidewireEnv, resolve_targets
+from gwtool.env.expert import run_expert_episode
 from gwtool.errors import GwtoolError
+from gwtool.fileio import check_output_folder
 
 
 @dataclass
@@ -31,8 +35,6 @@ class ScriptResult:
 
 def successful_counts(folder: str | Path) -> dict[str, int]:
     """Successful (non-aborted) episodes per target in a demonstration folder (each file read and validated)."""
-    from gwtool.demo.format import episode_paths, load_episode
-
     counts: dict[str, int] = {}
     folder = Path(folder)
     if not folder.is_dir():
@@ -49,12 +51,6 @@ def script_demos(out: str | Path, phantom: str = "lad2d", targets: str | list[st
                  top_up: bool = False, on_episode: Callable[[str], None] | None = None) -> ScriptResult:
     """Let the scripted expert write `episodes` successful episodes per target into `out` (with `top_up`:
     only as many as the folder lacks). A target reached too rarely raises GwtoolError after the others."""
-    from gwtool.demo.format import episode_paths, load_episode, next_episode_path, save_episode
-    from gwtool.env.env import GuidewireEnv, resolve_targets
-    from gwtool.env.rollout import run_expert_episode
-
-    from gwtool.fileio import check_output_folder
-
     if episodes < 1:
         raise GwtoolError("--episodes must be at least 1")
     out = Path(out)
@@ -77,7 +73,7 @@ def script_demos(out: str | Path, phantom: str = "lad2d", targets: str | list[st
             attempts += 1
             ep = run_expert_episode(env, name, seed + attempts - 1)
             if ep.success:
-                save_episode(next_episode_path(out), ep.to_demo(env))
+                save_episode(next_episode_path(out), ep.to_demo(env.phantom, "script", "scripted-expert"))
                 written[name] += 1
                 if on_episode is not None:
                     on_episode(name)

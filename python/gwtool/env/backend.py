@@ -9,12 +9,14 @@ every backend, so an agent sees the same state and earns the same rewards in sim
 from __future__ import annotations
 
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any, Protocol, Sequence
 
 import numpy as np
 
 from gwtool.env.task import SIM_ERROR
 from gwtool.errors import GwtoolError
+from gwtool.rodsim import Catheter, Device, Lumen2D, TubeTree, Wire, WireConfig
 
 
 @dataclass(frozen=True)
@@ -52,9 +54,7 @@ class SimBackend:
 
     failure = SIM_ERROR
 
-    def __init__(self, phantom, device: Any = None, seed: int | None = None, command_duration_s: float = 0.1) -> None:
-        from gwtool.rodsim import Catheter, Lumen2D, TubeTree, Wire
-
+    def __init__(self, phantom, device: Any = None, seed: int | None = None, wire: WireConfig | None = None) -> None:
         self.phantom = ph = phantom
         self.is_3d = bool(getattr(ph, "is_3d", False))
         self._camera = ph.camera if self.is_3d else None
@@ -69,7 +69,7 @@ class SimBackend:
             path_mm = np.asarray(ph.catheter_path_px, dtype=np.float64) * float(ph.mm_per_px)
         cath = Catheter(path_mm=path_mm, inner_diameter_mm=float(ph.catheter_inner_diameter_mm))
         try:
-            self.wire = Wire(dev, lumen, cath, tip_offset_mm=0.0, seed=int(seed or 0), command_duration_s=command_duration_s)
+            self.wire = Wire(dev, lumen, cath, tip_offset_mm=0.0, seed=int(seed or 0), config=wire)
         except ValueError as exc:
             raise GwtoolError(f"cannot place the wire in this phantom: {exc}", getattr(ph, "id", None)) from None
         self._start = self.wire.snapshot()
@@ -122,10 +122,6 @@ def project_px(points_mm, camera, mm_per_px: float) -> np.ndarray:
 
 def load_device(device):
     """A rodsim Device: the default, a Device instance, a bundled preset name or a device YAML file."""
-    from pathlib import Path
-
-    from gwtool.rodsim import Device
-
     if device is None:
         return Device.default()
     if isinstance(device, str) and not device.endswith((".yaml", ".yml")) and not Path(device).exists():
@@ -141,7 +137,7 @@ def make_backend(backend: Any, phantom, device: Any, seed: int | None, config, c
     if backend is None or backend == "sim":
         if camera is not None or robot is not None:
             raise GwtoolError("camera= and robot= apply only to a robot backend (backend='robot://HOST:PORT')")
-        return SimBackend(phantom, device, seed, config.command_duration_s)
+        return SimBackend(phantom, device, seed, config.wire)
     if isinstance(backend, str):
         if backend.startswith(("robot://", "robot+tcp://")):
             from gwtool.robot.backend import RobotBackend

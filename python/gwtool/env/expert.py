@@ -13,11 +13,15 @@ from __future__ import annotations
 import dataclasses
 from collections import deque
 from dataclasses import dataclass
+from typing import Any
 
 import cv2
 import numpy as np
 
 from gwtool.env.actions import BACKWARD, FORWARD, ROTATE
+from gwtool.polyline import resample_from_start
+from gwtool.rodsim import Command
+from gwtool.rollout import EpisodeRecord, rollout
 
 _TRIAL = -1  # plan marker: choose the rotation by trial when this point of the plan is reached
 
@@ -45,12 +49,9 @@ class _PathGeometry:
 
     def __init__(self, path_px: np.ndarray, dist: np.ndarray) -> None:
         p = np.asarray(path_px, dtype=np.float64).reshape(-1, 2)
-        # Resample to about 1 px so the nearest point is an accurate projection.
-        seg = np.linalg.norm(np.diff(p, axis=0), axis=1)
-        s = np.concatenate([[0.0], np.cumsum(seg)])
-        fine = np.arange(0.0, s[-1] + 1e-9, 1.0) if s[-1] > 0 else np.array([0.0])
-        self.p = np.stack([np.interp(fine, s, p[:, 0]), np.interp(fine, s, p[:, 1])], axis=1)
-        self.s = fine
+        # Resample every 1 px so the nearest point is an accurate projection.
+        self.p = resample_from_start(p, 1.0, include_end=True)
+        self.s = np.arange(len(self.p), dtype=np.float64)
         h, w = dist.shape
         xi = np.clip(np.round(self.p[:, 0]).astype(int), 0, w - 1)
         yi = np.clip(np.round(self.p[:, 1]).astype(int), 0, h - 1)
@@ -123,8 +124,6 @@ class ScriptedExpert:
     def _trial(self, g: _PathGeometry, advance_mm: float, good: float, base: float) -> tuple[int, float]:
         """Try k = 0..K rotation steps, each followed by a few commands of `advance_mm`, from a snapshot
         (restored afterwards): the best k and its score. Stops early at a k that gains `good` px."""
-        from gwtool.rodsim import Command
-
         env, cfg = self.env, self.config
         wire = env.wire
         start = wire.snapshot()
@@ -231,3 +230,9 @@ class ScriptedExpert:
         self._plan.extend(actions[1:])
         self._forward_progress.clear()
         return actions[0]
+
+
+def run_expert_episode(env: Any, target: str, seed: int) -> EpisodeRecord:
+    """Reset a GuidewireEnv on `target` with `seed` and let the scripted expert act until the episode ends
+    (frames kept: the record becomes a demonstration with `to_demo`)."""
+    return rollout(env, lambda obs, info: env.expert_action(), seed=seed, options={"target": target}, keep_frames=True)

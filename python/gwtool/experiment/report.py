@@ -15,23 +15,25 @@ from typing import Any
 
 import numpy as np
 
+from gwtool import yamlio
+from gwtool.demo.format import episode_paths, load_episode
 from gwtool.errors import GwtoolError
 from gwtool.experiment import paper
 from gwtool.experiment.runner import MANIFEST
 from gwtool.fileio import atomic_write_text
+from gwtool.stats import compare_runs, load_run, summarise
+from gwtool.stats.plots import plot_learning_curves, plot_success_by_target
+from gwtool.stats.summary import ordinal
 
 WINDOWS = ("first100", "last100", "last500")
 
 
 def load_experiment(folder: str | Path) -> tuple[dict[str, Any], dict[str, list]]:
     """The manifest and the runs of every train node with logged episodes, by node (seed order)."""
-    from gwtool.stats import load_run
-
     folder = Path(folder)
     path = folder / MANIFEST
     if not path.is_file():
         raise GwtoolError(f"not an experiment folder (no {MANIFEST}; written by gwtool experiment run)", folder)
-    from gwtool import yamlio
 
     manifest = yamlio.read_mapping(path, "experiment manifest")
     if manifest.get("format") != "gwtool-experiment":
@@ -47,8 +49,6 @@ def load_experiment(folder: str | Path) -> tuple[dict[str, Any], dict[str, list]
 
 
 def _model_row(node: str, members: list, spec_nodes: dict[str, Any]) -> dict[str, Any]:
-    from gwtool.stats import summarise
-
     rows = [r for r in summarise(members) if r["target"] == "all"]
     row = rows[-1]  # the seed-group row when several seeds, else the run's own row
     preset = (spec_nodes.get(node) or {}).get("preset") or node
@@ -77,8 +77,6 @@ def _reasons(members: list) -> dict[str, int]:
 
 
 def _comparisons(runs: dict[str, list], models: dict[str, str]) -> list[dict[str, Any]]:
-    from gwtool.stats import compare_runs
-
     by_preset = {preset: node for node, preset in models.items()}
     out = []
     for stage, a, b in paper.COMPARISONS:
@@ -109,8 +107,6 @@ def _comparisons(runs: dict[str, list], models: dict[str, str]) -> list[dict[str
 
 def _demonstrations(manifest: dict[str, Any], runs: dict[str, list]) -> dict[str, str]:
     """Per model with demonstrations: where they came from, how many episodes, and their source field."""
-    from gwtool.demo.format import episode_paths, load_episode
-
     out = {}
     for node, source in (manifest.get("demonstrations") or {}).items():
         folder = None
@@ -137,8 +133,6 @@ def _fmt_ms(value: Any, digits: int) -> str:
 
 
 def _ordinal(n: Any) -> str:
-    from gwtool.stats.summary import ordinal
-
     return ordinal(int(n)) if n else "-"
 
 
@@ -193,8 +187,6 @@ def to_markdown(name: str, table: list[dict[str, Any]], comparisons: list[dict[s
 
 def write_report(folder: str | Path, out: str | Path | None = None) -> dict[str, Any]:
     """report.md, report.json and per-stage learning curves in `out` (default FOLDER/report)."""
-    from gwtool.stats.plots import plot_learning_curves, plot_success_by_target
-
     folder = Path(folder)
     manifest, runs = load_experiment(folder)
     if not runs:

@@ -14,7 +14,9 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
+from gwtool import yamlio
 from gwtool.errors import GwtoolError
+from gwtool.train.config import merge
 
 SPECS_DIR = Path(__file__).resolve().parent / "specs"
 
@@ -109,9 +111,6 @@ def load_spec(spec: str | Path, overrides: dict[str, Any] | None = None) -> tupl
     """A spec from a bundled name or a YAML file, with top-level `overrides` (e.g. episodes, seeds) applied.
 
     Returns the spec and the folder relative paths in it refer to (None for a bundled spec)."""
-    from gwtool import yamlio
-    from gwtool.train.config import merge
-
     path = Path(spec)
     if path.suffix in (".yaml", ".yml") or path.exists():
         base = path.resolve().parent

@@ -15,6 +15,13 @@ import threading
 import time
 from typing import Any, Iterator
 
+import torch
+
+from gwtool.demo.script import script_demos
+from gwtool.runs import RunFolder
+from gwtool.train.config import validate_config
+from gwtool.train.loop import train
+
 
 def pin_worker(cpus: list[int] | None, threads: int) -> None:
     """Restrict this process to `cpus` (where the OS allows) and torch to `threads` intra-op threads."""
@@ -24,7 +31,6 @@ def pin_worker(cpus: list[int] | None, threads: int) -> None:
         except OSError:
             pass  # a container may forbid it; the thread count still bounds the share
     os.environ["OMP_NUM_THREADS"] = str(threads)
-    import torch
 
     torch.set_num_threads(threads)
 
@@ -47,17 +53,12 @@ def run_task(task: dict[str, Any], cpus: list[int] | None = None, threads: int =
     pin_worker(cpus, threads)
     t0 = time.perf_counter()
     if task["kind"] == "demos":
-        from gwtool.demo.script import script_demos
-
         p = task["payload"]
         with _interruptible():
             result = script_demos(task["folder"], phantom=p["phantom"], targets=p["targets"],
                                   episodes=p["episodes"], seed=p["seed"], top_up=True)
         return {"id": task["id"], "interrupted": False, "done": sum(result.totals.get(t, 0) for t in p["targets"]),
                 "wall_s": time.perf_counter() - t0, "summary": result.summary()}
-    from gwtool.train.config import validate_config
-    from gwtool.train.loop import train
-    from gwtool.train.run import RunFolder
 
     folder = RunFolder(task["folder"])
     cfg = validate_config(task["payload"]["config"], f"task {task['id']}")

@@ -9,6 +9,7 @@ import networkx as nx
 import numpy as np
 
 from gwtool.errors import GwtoolError
+from gwtool.phantom.targets import snap
 
 
 def check_mask(mask: np.ndarray, path: object) -> None:
@@ -35,8 +36,6 @@ def check_in_lumen(field: str, xy, mask: np.ndarray, path: object) -> None:
 def check_on_tree(field: str, xy, graph: nx.DiGraph, path: object) -> None:
     """`xy` is in a vessel of the centreline tree (within twice the local radius + 3 px of its centreline),
     not in a structure the tree left out, where snapping would move it to some other vessel."""
-    from gwtool.phantom.targets import snap
-
     edge, index, dist = snap(graph, np.asarray(xy, float))
     r = float(graph.edges[edge]["radii"][index])
     if dist > 2.0 * r + 3.0:

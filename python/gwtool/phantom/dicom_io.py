@@ -13,7 +13,11 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import cv2
 import numpy as np
+import pydicom
+from pydicom.errors import InvalidDicomError
+from pydicom.pixels import apply_modality_lut, iter_pixels, pixel_array
 
 from gwtool.errors import GwtoolError
 from gwtool.phantom.image_io import MAX_PIXELS, MIN_SIDE_PX
@@ -65,8 +69,6 @@ def _spacing(ds) -> tuple[float | None, str]:
 
 def _modality(frame: np.ndarray, ds) -> np.ndarray:
     """Modality LUT applied, colour to grey, MONOCHROME1 inverted (so vessels are dark as in MONOCHROME2)."""
-    from pydicom.pixels import apply_modality_lut
-
     stored = np.asarray(frame)
     if str(ds.get("PhotometricInterpretation", "")).upper() == "MONOCHROME1" and stored.dtype.kind in "ui":
         bits = int(ds.get("BitsStored", 8 * stored.dtype.itemsize))
@@ -87,8 +89,6 @@ def _to_unit(a: np.ndarray) -> np.ndarray:
 def _dark_detail(a: np.ndarray) -> float:
     """Dark structures thinner than ~1/20 of the frame, relative to its brightness (black top-hat of a
     smoothed, shrunk copy; the smoothing keeps noise from scoring)."""
-    import cv2
-
     f = max(1.0, max(a.shape) / PEAK_SIDE)
     small = cv2.resize(a, (max(1, int(a.shape[1] / f)), max(1, int(a.shape[0] / f))), interpolation=cv2.INTER_AREA)
     small = cv2.GaussianBlur(small / max(float(np.median(small)), 1e-6), (0, 0), 1.5)
@@ -99,10 +99,6 @@ def _dark_detail(a: np.ndarray) -> float:
 
 def read_dicom(path: str | Path, frame: int | None = None) -> DicomFrame:
     """The asked-for (or peak-opacification) frame of a DICOM image; GwtoolError naming the file otherwise."""
-    import pydicom
-    from pydicom.errors import InvalidDicomError
-    from pydicom.pixels import iter_pixels, pixel_array
-
     path = Path(path)
     if not path.is_file():
         raise GwtoolError("no such DICOM file", path)

@@ -9,7 +9,11 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import cv2
 import numpy as np
+from scipy import ndimage as ndi
+from skimage.filters import threshold_otsu
+from skimage.measure import regionprops
 
 
 @dataclass
@@ -25,8 +29,6 @@ class FovParams:
 
 def wide_blur(x: np.ndarray, sigma: float) -> np.ndarray:
     """Gaussian blur computed on a copy shrunk by ~sigma/4 (the result is that smooth)."""
-    import cv2
-
     q = max(1, int(sigma // 4))
     if q == 1:
         return cv2.GaussianBlur(x, (0, 0), sigma)
@@ -37,11 +39,6 @@ def wide_blur(x: np.ndarray, sigma: float) -> np.ndarray:
 
 def field_of_view(grey: np.ndarray, p: FovParams | None = None) -> np.ndarray | None:
     """Boolean field of view (already shrunk by the rim margin), or None when the whole image is imaged."""
-    import cv2
-    from scipy import ndimage as ndi
-    from skimage.filters import threshold_otsu
-    from skimage.measure import regionprops
-
     p = p or FovParams()
     g = np.nan_to_num(np.asarray(grey, np.float32))
     h, w = g.shape

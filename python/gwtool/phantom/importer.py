@@ -13,8 +13,15 @@ from pathlib import Path
 import numpy as np
 
 from gwtool.errors import GwtoolError
+from gwtool.fileio import check_output_folder
 from gwtool.phantom import schema as S
+from gwtool.phantom.dicom_io import read_dicom
 from gwtool.phantom.image_io import read_image
+from gwtool.phantom.mesh_import import MESH_SUFFIXES
+from gwtool.phantom.mesh_phantom import import_mesh
+from gwtool.phantom.persist import encode_png
+from gwtool.phantom.phantom import Phantom
+from gwtool.phantom.preview import render_preview
 from gwtool.phantom.segment import SegmentParams, segment_lumen
 
 DEFAULT_MM_PER_PX = 0.25
@@ -33,8 +40,6 @@ def crop_roi(img: np.ndarray, roi, path: object) -> tuple[np.ndarray, np.ndarray
 
 
 def _png(img: np.ndarray) -> bytes:
-    from gwtool.phantom.persist import encode_png
-
     u16 = (np.clip(np.nan_to_num(img), 0, 1) * 65535 + 0.5).astype(np.uint16)
     return encode_png(u16[..., ::-1] if u16.ndim == 3 else u16)
 
@@ -74,16 +79,10 @@ def import_image(image_path: str | Path, out_dir: str | Path | None = None, entr
     scale. Nothing is written unless every step succeeded; `ph.warnings` lists what the user should
     know (scale assumed, other structures ignored, loops, crossings).
     """
-    from gwtool.fileio import check_output_folder
-    from gwtool.phantom.phantom import Phantom
-
     image_path = Path(image_path)
     suffix = image_path.suffix.lower()
-    from gwtool.phantom.mesh_import import MESH_SUFFIXES
 
     if suffix in MESH_SUFFIXES:
-        from gwtool.phantom.mesh_phantom import import_mesh
-
         if roi is not None or frame is not None:
             raise GwtoolError("--roi and --frame apply to images, not to surface models", image_path)
         return import_mesh(image_path, out_dir, entry_mm=entry_px, name=name, description=description,
@@ -95,8 +94,6 @@ def import_image(image_path: str | Path, out_dir: str | Path | None = None, entr
     warnings, notes = [], []
     spacing = None
     if suffix in DICOM_SUFFIXES:
-        from gwtool.phantom.dicom_io import read_dicom
-
         dic = read_dicom(image_path, frame)
         img, spacing = dic.image, dic.mm_per_px
         notes += dic.notes
@@ -146,8 +143,6 @@ def import_image(image_path: str | Path, out_dir: str | Path | None = None, entr
         out = Path(out_dir) if out_dir is not None else Path.cwd() / name
         extra = {ph.doc.image: _png(img) if own_png else image_path.read_bytes()}
         if preview:
-            from gwtool.phantom.preview import render_preview
-
             extra["preview.png"] = render_preview(ph, img)
         ph.save(out, extra_files=extra)
     return ph

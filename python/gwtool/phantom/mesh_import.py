@@ -11,9 +11,16 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
+import meshio
+import networkx as nx
 import numpy as np
+import trimesh
+from scipy import ndimage as ndi
+from skimage.morphology import skeletonize
 
 from gwtool.errors import GwtoolError
+from gwtool.phantom.graph import GraphParams, centreline_graph
+from gwtool.phantom.vessels import orient_tree, vessel_polyline
 
 MESH_SUFFIXES = (".stl", ".obj", ".ply", ".vtk", ".vtu", ".vtp")
 
@@ -43,16 +50,12 @@ class TubeTree3D:
 
 def load_mesh(path: Path, p: MeshImportParams):
     """The surface as a trimesh.Trimesh; GwtoolError naming the file when it is unreadable or empty."""
-    import trimesh
-
     if not path.is_file():
         raise GwtoolError("no such surface model file", path)
     try:
         if path.suffix.lower() == ".vtp":
             mesh = _read_vtp(path)
         elif path.suffix.lower() in (".vtk", ".vtu"):
-            import meshio
-
             m = meshio.read(path)
             tri = [c.data for c in m.cells if c.type == "triangle"]
             mesh = trimesh.Trimesh(m.points[:, :3], np.vstack(tri) if tri else np.zeros((0, 3), int), process=True)
@@ -77,8 +80,6 @@ def load_mesh(path: Path, p: MeshImportParams):
 
 def _read_vtp(path: Path):
     """VTK XML PolyData through the vtk package (optional: `pip install vtk`), triangulated."""
-    import trimesh
-
     try:
         import vtk
         from vtk.util.numpy_support import vtk_to_numpy
@@ -98,9 +99,6 @@ def _read_vtp(path: Path):
 
 def cap_open_ends(mesh) -> int:
     """Close each boundary loop (an open inlet or outlet) with a fan around its centroid; returns how many."""
-    import networkx as nx
-    import trimesh
-
     edges = mesh.edges_sorted
     uniq, counts = np.unique(edges, axis=0, return_counts=True)
     boundary = uniq[counts == 1]
@@ -127,8 +125,6 @@ def cap_open_ends(mesh) -> int:
 
 def voxelise(mesh, pitch: float) -> tuple[np.ndarray, np.ndarray]:
     """Filled occupancy volume (i, j, k) and the world position (mm) of voxel (0, 0, 0)."""
-    from scipy import ndimage as ndi
-
     vox = mesh.voxelized(pitch)
     vol = ndi.binary_fill_holes(np.pad(vox.matrix, 1))
     origin = np.asarray(vox.transform)[:3, 3] - pitch
@@ -137,9 +133,6 @@ def voxelise(mesh, pitch: float) -> tuple[np.ndarray, np.ndarray]:
 
 def _pitch(mesh, p: MeshImportParams, path: Path) -> float:
     """Voxel size: a coarse pass measures the median radius, then ~voxels_per_radius voxels across it."""
-    from scipy import ndimage as ndi
-    from skimage.morphology import skeletonize
-
     ext = np.ptp(mesh.bounds, axis=0)
     coarse = float(ext.max()) / 120
     vol, _ = voxelise(mesh, coarse)
@@ -153,11 +146,6 @@ def _pitch(mesh, p: MeshImportParams, path: Path) -> float:
 
 def mesh_tube_tree(path: str | Path, entry_mm=None, p: MeshImportParams | None = None) -> TubeTree3D:
     """Centreline tubes (mm) of the vessel tree in a surface model, vessel 0 from the ostium."""
-    from scipy import ndimage as ndi
-
-    from gwtool.phantom.graph import GraphParams, centreline_graph
-    from gwtool.phantom.vessels import orient_tree, vessel_polyline
-
     p = p or MeshImportParams()
     path = Path(path)
     mesh = load_mesh(path, p)

@@ -17,8 +17,15 @@ import numpy as np
 
 from gwtool.errors import GwtoolError
 from gwtool.phantom import schema as S
+from gwtool.phantom.build import catheter_path
 from gwtool.phantom.camera import Camera
+from gwtool.phantom.mesh_import import mesh_tube_tree
+from gwtool.phantom.persist import check_output_folder, encode_png
+from gwtool.phantom.phantom import Phantom
+from gwtool.phantom.preview import render_preview
 from gwtool.phantom.rca3d import Rca3dParams, Tube3D, project_coverage
+from gwtool.phantom.render import render_photo
+from gwtool.polyline import arc_length, points_at
 
 CATHETER_LENGTH_MM = 300.0
 FILL = 0.8  # fraction of the image the projected tree spans
@@ -39,20 +46,15 @@ def view_camera(points_mm: np.ndarray, focal_px: float = Rca3dParams.focal_px) -
 
 
 def _resample(points: np.ndarray, radii: np.ndarray, step: float) -> tuple[np.ndarray, np.ndarray]:
-    s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(points, axis=0), axis=1))])
-    si = np.arange(0.0, s[-1] + 1e-9, step)
-    return np.column_stack([np.interp(si, s, points[:, k]) for k in range(3)]), np.interp(si, s, radii)
+    """Centreline points and radii every `step` mm along the points (the end where it falls on the grid)."""
+    arc = arc_length(points)
+    sampled = points_at(np.column_stack([points, radii]), np.arange(0.0, arc[-1] + 1e-9, step), arc)
+    return sampled[:, :3], sampled[:, 3]
 
 
 def import_mesh(path: str | Path, out_dir=None, entry_mm=None, name: str | None = None, description: str = "",
                 preview: bool = True, write: bool = True):
     """Tube tree, camera and projected 2D phantom of a surface model; written like `import_image` writes."""
-    from gwtool.phantom.build import catheter_path
-    from gwtool.phantom.mesh_import import mesh_tube_tree
-    from gwtool.phantom.persist import check_output_folder, encode_png
-    from gwtool.phantom.phantom import Phantom
-    from gwtool.phantom.render import render_photo
-
     path = Path(path)
     if write and out_dir is not None:
         check_output_folder(Path(out_dir))
@@ -92,8 +94,6 @@ def import_mesh(path: str | Path, out_dir=None, entry_mm=None, name: str | None 
         photo = render_photo(coverage, seed=0)
         extra = {"image.png": encode_png(photo[..., ::-1])}
         if preview:
-            from gwtool.phantom.preview import render_preview
-
             extra["preview.png"] = render_preview(ph, photo.astype(np.float32) / 255)
         ph.save(Path(out_dir) if out_dir is not None else Path.cwd() / name, extra_files=extra)
     return ph

@@ -10,6 +10,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError
 from gwtool.camera.tracker import TrackerConfig
 from gwtool.errors import GwtoolError, validation_message
 from gwtool.robot.safety import SafetyConfig
+from gwtool.yamlio import read_mapping
 
 
 class RobotConfig(BaseModel):
@@ -35,13 +36,11 @@ class RobotConfig(BaseModel):
             return value
         source = None
         if isinstance(value, (str, Path)):
-            from gwtool.train.config import read_yaml
-
             source = value
-            value = read_yaml(value)
+            value = read_mapping(value, "robot settings")
         if not isinstance(value, dict):
             raise GwtoolError(f"robot settings must be a mapping of fields, got {type(value).__name__}", source)
         try:
             return cls.model_validate(value)
         except ValidationError as exc:
-            raise GwtoolError(f"invalid robot settings: {validation_message(exc)}", source) from None
+            raise GwtoolError(f"robot settings: {validation_message(exc)}", source) from None

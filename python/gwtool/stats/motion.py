@@ -16,19 +16,21 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Any, Callable
+from typing import Callable
 
 import numpy as np
+from rich.progress import track
 
 from gwtool.errors import GwtoolError
-from gwtool.stats.runs import Run, group_runs, run_phantom
-from gwtool.stats.trajectories import COMMANDS, Trajectory, list_trajectories, load_trajectory
+from gwtool.runs import Run, Trajectory, list_trajectories, load_trajectory, run_phantom
+from gwtool.stats.groups import group_runs
 
 DISPLACEMENT_BINS = ("0", "1-2", "3-5", "6-10", ">10")
 _DISPLACEMENT_EDGES = np.array([0.5, 2.5, 5.5, 10.5])  # on the rounded pixel distance
 WAIT_BINS = ("1", "2", "3", "4", "5", "6-10", ">10")
 _WAIT_EDGES = np.array([1.5, 2.5, 3.5, 4.5, 5.5, 10.5])
 ALL_ZONES = "all"
+COMMANDS = ("F", "B", "R")  # action index -> command letter (paper Figure 6c)
 
 
 def check_deadband(deadband: float) -> None:
@@ -130,21 +132,8 @@ def motion_stats(trajectories: list[Trajectory], deadband: float = 0.0) -> Motio
     return stats
 
 
-def phantom_zone_locator(phantom: Any) -> Callable[[np.ndarray], np.ndarray] | None:
-    """Tip positions (k, 2) px -> zone names, from the phantom's target paths (gwtool.train.envs.ZoneLocator)."""
-    try:
-        from gwtool.train.envs import ZoneLocator
-
-        locate = ZoneLocator(phantom)
-    except Exception:  # noqa: BLE001 - without a locator the zones are pooled ("all")
-        return None
-    return lambda points: np.array([locate({"tip_px": p}) or "" for p in np.asarray(points, float)], dtype=str)
-
-
 def motion_by_model(runs: list[Run], deadband: float = 0.0, progress: bool = True) -> dict[str, MotionStats]:
     """Figure 6c/d counts per model, pooling the trajectory files of its runs (seeds)."""
-    from rich.progress import track
-
     check_deadband(deadband)
     out: dict[str, MotionStats] = {}
     for model, members in group_runs(runs).items():
@@ -154,7 +143,7 @@ def motion_by_model(runs: list[Run], deadband: float = 0.0, progress: bool = Tru
             if not files:
                 raise GwtoolError("no trajectories/episode_NNNNN.npz files", run.trajectories_dir)
             phantom, _ = run_phantom(run)
-            zone_of = phantom_zone_locator(phantom) if phantom is not None else None
+            zone_of = phantom.zone_of if phantom is not None else None
             jobs += [(f, zone_of) for f in files]
         stats = out[model] = MotionStats(deadband=float(deadband))
         for f, zone_of in track(jobs, description=f"{model}: trajectories", disable=not progress):

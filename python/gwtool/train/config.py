@@ -1,19 +1,35 @@
 """RunConfig: everything that defines one training run, with the paper's defaults, validated from YAML.
 
-Defaults follow Kweon et al. (1000 episodes per stage, 500-step limit, an initial replay fill of
-10,000 transitions by weighted random action 0.4/0.2/0.4, Table 1). Learner hyper-parameters live in
-`agent` (overrides of gwtool.agent.AgentConfig, Table A1) and environment settings in `env`
-(overrides of gwtool.env.EnvConfig). Precedence when building a run: preset < YAML < CLI options.
+One nested, typed config: the task (`TaskConfig`: environment id, phantom, stage, targets, seed and
+`env`, the gwtool.env.EnvConfig settings), the fill, the training schedule and `agent` (the
+gwtool.agent.AgentConfig, Table A1). Defaults follow Kweon et al. (1000 episodes per stage, a
+500-step limit, an initial replay fill of 10,000 transitions by weighted random action 0.4/0.2/0.4,
+Table 1). Precedence when building a run: preset < YAML < CLI options. `agent.seed` and
+`agent.beta_steps` default to the run's seed and its planned environment steps.
 """
 
 from __future__ import annotations
 
+import dataclasses
+import math
+import re
 from pathlib import Path
 from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
-from gwtool.errors import GwtoolError
+from gwtool.agent.config import RETIRED as RETIRED_AGENT_SETTINGS
+from gwtool.agent.config import AgentConfig
+from gwtool.agent.footprint import check_fits
+from gwtool.env.config import EnvConfig
+from gwtool.errors import GwtoolError, validation_message
+from gwtool.machine import cpu_cores
+from gwtool.registration import NAMESPACE, registered_ids
+from gwtool.robot.client import parse_robot_url
+from gwtool.robot.config import RobotConfig
+from gwtool.seeds import SEED_MAX
+from gwtool.runs.folder import config_text
+from gwtool.yamlio import read_mapping
 
 Stage = Literal["proximal", "medial", "distal"]
 FillMethod = Literal["wra", "policy", "mixed"]
@@ -21,6 +37,11 @@ FillMethod = Literal["wra", "policy", "mixed"]
 # Weighted random action probabilities (forward, backward, rotate), Table 1.
 WRA_DEFAULT = (0.4, 0.2, 0.4)
 WRA_DISTAL = (0.6, 0.2, 0.2)
+GUIDEWIRE_ENV_ID = "gwtool/Guidewire-v0"
+OBS_SHAPE = (4, 84, 84)  # what the agent sees (uint8 stacked focus windows) and does (Discrete(3))
+N_ACTIONS = 3
+_ENV_ID = re.compile(rf"{NAMESPACE}/[A-Za-z][A-Za-z0-9_]*-v[0-9]+")
+PLANNED_STEPS_PER_EPISODE = 150  # beta anneals over episodes x this (paper P2: ~165 early, ~63 late)
 
 
 class FillConfig(BaseModel):
@@ -37,7 +58,7 @@ class FillConfig(BaseModel):
     @field_validator("wra")
     @classmethod
     def _probabilities(cls, v: tuple[float, float, float]) -> tuple[float, float, float]:
-        if min(v) < 0 or abs(sum(v) - 1.0) > 1e-6:
+        if not all(math.isfinite(p) for p in v) or min(v) < 0 or abs(sum(v) - 1.0) > 1e-6:
             raise ValueError(f"must be three non-negative probabilities summing to 1, got {list(v)}")
         return v
 
@@ -48,19 +69,81 @@ class FillConfig(BaseModel):
         return self
 
 
-class RunConfig(BaseModel):
-    """One training run: phantom, stage, preset composition, fill, episodes, seed and overrides."""
+class TaskConfig(BaseModel):
+    """Where an agent acts: the environment, its phantom, stage and targets, its settings and the seed of
+    its episodes (shared by training and evaluation)."""
 
     model_config = ConfigDict(extra="forbid")
 
-    model: str = "custom"  # experiment name (Table 1 "Model": P1..D2); runs of one model are seeds
-    preset: str | None = None
     phantom: str = "lad2d"
     stage: Stage = "proximal"
     targets: list[str] | None = None  # None: the phantom's targets of `stage`
+    seed: int = Field(0, ge=0, le=SEED_MAX)
+    env_id: str = GUIDEWIRE_ENV_ID
+    # GuidewireEnv's settings; another environment (env_id) gets only env.max_steps, as its step limit
+    env: EnvConfig = Field(default_factory=EnvConfig)
+    # where GuidewireEnv's wire lives: None, the simulator; "robot://HOST:PORT" (or robot+tcp://), a robot seen
+    # through `camera` (gwtool.camera.source.open_source; None: the robot's own stream) with the `robot` settings
+    backend: str | None = None
+    camera: str | int | None = None
+    robot: RobotConfig | None = None
+
+    @model_validator(mode="before")
+    @classmethod
+    def _max_steps_into_env(cls, data: Any) -> Any:
+        """`max_steps` at the top level (config.yaml of older runs, a shorthand in user files) is env.max_steps."""
+        if isinstance(data, dict) and "max_steps" in data:
+            data = dict(data)
+            env = data.get("env") or {}
+            env = dataclasses.asdict(env) if isinstance(env, EnvConfig) else dict(env)
+            data["env"] = {**env, "max_steps": data.pop("max_steps")}
+        return data
+
+    @field_validator("env_id")
+    @classmethod
+    def _gwtool_env(cls, value: str) -> str:
+        """Only ids in gwtool's namespace: a `module:callable` id would make Gymnasium import and call code
+        named by the file (`os:system` runs a shell command)."""
+        if not _ENV_ID.fullmatch(value):
+            raise ValueError(f"{value!r} is not a gwtool environment id ({NAMESPACE}/Name-vN, e.g. {GUIDEWIRE_ENV_ID}); "
+                             "a config names a registered environment, never code to import")
+        known = registered_ids()
+        if value not in known:
+            raise ValueError(f"{value!r} is not a registered environment (gwtool environments: {', '.join(known)})")
+        return value
+
+    @field_validator("backend")
+    @classmethod
+    def _robot_address(cls, value: str | None) -> str | None:
+        if value not in (None, "sim"):
+            try:
+                parse_robot_url(value)
+            except GwtoolError as exc:
+                raise ValueError(str(exc)) from None
+        return None if value == "sim" else value
+
+    @field_validator("env", mode="before")
+    @classmethod
+    def _env_layout(cls, value: Any) -> Any:
+        return EnvConfig.upgrade(value) if isinstance(value, dict) else value
+
+    @property
+    def guidewire(self) -> bool:
+        """True when the environment is GuidewireEnv (phantom, stage and targets apply)."""
+        return self.env_id == GUIDEWIRE_ENV_ID
+
+    @property
+    def max_steps(self) -> int:
+        """The step limit of an episode (env.max_steps; the environment enforces it)."""
+        return self.env.max_steps
+
+
+class RunConfig(TaskConfig):
+    """One training run: the task, preset composition, fill, episodes, transfer, demonstrations, agent."""
+
+    model: str = "custom"  # experiment name (Table 1 "Model": P1..D2); runs of one model are seeds
+    preset: str | None = None
     episodes: int = Field(1000, ge=1)  # paper: 1000 episodes per training run
-    max_steps: int = Field(500, ge=1)  # paper: success = goal within 500 steps
-    seed: int = 0
     fill: FillConfig = Field(default_factory=FillConfig)
     init: str | None = None  # model.pt to initialise from (transfer learning, TR)
     reset_head: bool = False  # re-initialise the final layer after loading `init` (weight initialisation, WI)
@@ -68,11 +151,42 @@ class RunConfig(BaseModel):
     checkpoint_every: int = Field(50, ge=1)  # episodes between resumable checkpoints
     trajectory_every: int = Field(10, ge=1)  # write the tip trajectory of every k-th episode
     log_every: int = Field(100, ge=1)  # updates averaged into one TensorBoard point of the loss terms
-    threads: int = Field(1, ge=1)  # torch intra-op threads (two collapse on a busy 2-core CPU)
-    env_id: str = "gwtool/Guidewire-v0"
-    env: dict[str, Any] = Field(default_factory=dict)  # gwtool.env.EnvConfig overrides (or kwargs of env_id)
-    agent: dict[str, Any] = Field(default_factory=dict)  # gwtool.agent.AgentConfig overrides
+    threads: int = Field(1, ge=1)  # torch intra-op threads, at most the cores (two collapse on a busy 2-core CPU)
+    agent: AgentConfig = Field(default_factory=AgentConfig)
     gwtool_version: str | None = None  # written by the run (config.yaml), informational
+
+    @model_validator(mode="before")
+    @classmethod
+    def _planned_agent(cls, data: Any) -> Any:
+        """Agent settings the file does not give: the run's seed and beta over the run's planned steps (settings
+        earlier versions wrote and the update steps now decide, e.g. fused_step, are dropped)."""
+        if not isinstance(data, dict) or isinstance(data.get("agent"), AgentConfig):
+            return data
+        agent = {k: v for k, v in dict(data.get("agent") or {}).items() if k not in RETIRED_AGENT_SETTINGS}
+        unknown = sorted(set(agent) - {f.name for f in dataclasses.fields(AgentConfig)})
+        if unknown:
+            raise ValueError(f"invalid field agent.{unknown[0]}: unknown agent setting "
+                             f"(known: {', '.join(f.name for f in dataclasses.fields(AgentConfig))})")
+        fill = data.get("fill") or {}
+        fill_steps = fill.steps if isinstance(fill, FillConfig) else fill.get("steps", FillConfig().steps)
+        episodes = data.get("episodes", cls.model_fields["episodes"].default)
+        agent.setdefault("seed", data.get("seed", 0))
+        if isinstance(fill_steps, int) and isinstance(episodes, int):
+            agent.setdefault("beta_steps", fill_steps + PLANNED_STEPS_PER_EPISODE * episodes)
+        return {**data, "agent": agent}
+
+    @field_validator("threads")
+    @classmethod
+    def _threads_of_this_machine(cls, value: int) -> int:
+        if value > cpu_cores():
+            raise ValueError(f"{value} threads, but this machine gives this process {cpu_cores()} CPU cores")
+        return value
+
+    @field_validator("agent")
+    @classmethod
+    def _agent_fits_this_machine(cls, value: AgentConfig) -> AgentConfig:
+        check_fits(value, OBS_SHAPE, N_ACTIONS, with_replay=True)
+        return value
 
     @model_validator(mode="after")
     def _consistency(self) -> "RunConfig":
@@ -82,55 +196,30 @@ class RunConfig(BaseModel):
             raise ValueError(f"fill method '{self.fill.method}' acts with a transferred policy and needs init")
         return self
 
-    @property
-    def guidewire(self) -> bool:
-        """True when the environment is GuidewireEnv (phantom, stage and targets apply)."""
-        return self.env_id == "gwtool/Guidewire-v0"
-
     def to_dict(self) -> dict[str, Any]:
-        """Plain, YAML-ready dict."""
-        return self.model_dump(mode="json")
+        """Plain, YAML-ready dict in config.yaml's order (the run's identity first, env and agent settings last)."""
+        data = self.model_dump(mode="json")
+        return {k: data[k] for k in sorted(data, key=lambda k: _YAML_ORDER.index(k) if k in _YAML_ORDER else 99)}
 
 
-def _format_errors(exc: ValidationError) -> str:
-    parts = []
-    for err in exc.errors():
-        loc = ".".join(str(p) for p in err["loc"])
-        msg = err["msg"].removeprefix("Value error, ")
-        parts.append(f"field '{loc}': {msg}" if loc else msg)
-    return "; ".join(parts)
+_YAML_ORDER = ("model", "preset", "phantom", "stage", "targets", "episodes", "seed", "fill", "init", "reset_head", "demos",
+               "checkpoint_every", "trajectory_every", "log_every", "threads", "env_id", "env", "backend", "camera",
+               "robot", "agent", "gwtool_version")
 
 
-def validate_config(data: dict[str, Any], source: object | None = None) -> RunConfig:
-    """Validate a dict into a RunConfig; errors name `source` and every offending field."""
+def validate_config(data: dict[str, Any], source: object | None = None, kind: type[TaskConfig] = RunConfig):
+    """Validate a dict into a RunConfig (or another `kind` of config); errors name `source` and the bad field."""
     try:
-        return RunConfig.model_validate(data)
+        return kind.model_validate(data)
     except ValidationError as exc:
-        raise GwtoolError(f"invalid run config: {_format_errors(exc)}", source) from None
+        raise GwtoolError(validation_message(exc), source) from None
+    except GwtoolError as exc:  # AgentConfig's own consistency checks
+        raise GwtoolError(f"invalid field agent: {exc}", source) from None
 
 
 def read_yaml(path: str | Path) -> dict[str, Any]:
-    """Read a YAML mapping; an unreadable or malformed file raises GwtoolError naming it."""
-    import yaml
-
-    path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise GwtoolError("config file not found", path) from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise GwtoolError(f"unreadable config file ({type(exc).__name__})", path) from None
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f" at line {mark.line + 1}" if mark is not None else ""
-        raise GwtoolError(f"malformed YAML{where}", path) from None
-    if data is None:
-        return {}
-    if not isinstance(data, dict):
-        raise GwtoolError("config is not a mapping of field: value", path)
-    return data
+    """Read a run config YAML mapping; an unreadable or malformed file raises GwtoolError naming it."""
+    return read_mapping(path, "config")
 
 
 def load_config(path: str | Path) -> RunConfig:
@@ -140,9 +229,7 @@ def load_config(path: str | Path) -> RunConfig:
 
 def dump_config(cfg: RunConfig) -> str:
     """The YAML text of a config (what RUN/config.yaml holds)."""
-    import yaml
-
-    return yaml.safe_dump(cfg.to_dict(), sort_keys=False)
+    return config_text(cfg.to_dict())
 
 
 def merge(base: dict[str, Any], override: dict[str, Any]) -> dict[str, Any]:

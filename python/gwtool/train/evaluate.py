@@ -9,12 +9,15 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import torch
 
 from gwtool.fileio import atomic_write_text
-from gwtool.train.config import RunConfig
-from gwtool.train.envs import ZoneLocator, episode_seed, make_env
+from gwtool.rollout import rollout
+from gwtool.runs import EpisodeLog, write_trajectory
+from gwtool.train.agent_io import load_model, phantom_identity
+from gwtool.train.config import TaskConfig
+from gwtool.train.envs import episode_seed, make_env, tip_zone
 from gwtool.train.progress import RunProgress
-from gwtool.train.run import EpisodeLog, EpisodeRecorder
 
 
 @dataclass
@@ -51,22 +54,16 @@ def summarise(rows: list[dict[str, Any]], model: str, phantom: str, stage: str) 
                        float(op.mean()), sd(op), per_target)
 
 
-def evaluate(model: str | Path, out: str | Path, phantom: str = "lad2d", stage: str = "proximal",
-             episodes: int = 100, seed: int = 0, targets: list[str] | None = None,
-             env_id: str = "gwtool/Guidewire-v0", env: dict[str, Any] | None = None, max_steps: int = 500,
+def evaluate(model: str | Path, out: str | Path, task: TaskConfig | None = None, episodes: int = 100,
              progress: bool = True) -> EvalSummary:
-    """Run `episodes` greedy episodes of model.pt on a stage and write OUT/episodes.csv and OUT/summary.json."""
-    import torch
-
-    from gwtool.train.agent_io import load_model, phantom_identity
-
+    """Run `episodes` greedy episodes of model.pt on a task (default: lad2d's proximal stage, seed 0) and
+    write OUT/episodes.csv, OUT/trajectories/ and OUT/summary.json."""
     torch.set_num_threads(1)
-    cfg = RunConfig(phantom=phantom, stage=stage, targets=targets, seed=seed, env_id=env_id, env=env or {},
-                    max_steps=max_steps)
+    cfg = task or TaskConfig()
     environment = make_env(cfg)
     ph_id, ph_hash = phantom_identity(getattr(environment.unwrapped, "phantom", None), cfg)
     agent, meta = load_model(model, ph_id, ph_hash)
-    zone_of = ZoneLocator(getattr(environment.unwrapped, "phantom", None))
+    zone_of = tip_zone(getattr(environment.unwrapped, "phantom", None))
     out = Path(out)
     log = EpisodeLog(out / "episodes.csv")
     rows = []
@@ -74,20 +71,16 @@ def evaluate(model: str | Path, out: str | Path, phantom: str = "lad2d", stage: 
         task = bar.add("eval", episodes, 0)
         for number in range(1, episodes + 1):
             t0 = time.perf_counter()
-            obs, info = environment.reset(seed=episode_seed(seed, "eval", number))
-            rec = EpisodeRecorder(info, zone_of)
-            terminated = truncated = False
-            while not (terminated or truncated):
-                action = agent.act_greedy(obs)
-                obs, reward, terminated, truncated, info = environment.step(action)
-                truncated = truncated or len(rec.actions) + 1 >= max_steps
-                rec.step(action, reward, bool(truncated and not terminated), info)
+            rec = rollout(environment, lambda obs, info: agent.act_greedy(obs), seed=episode_seed(cfg.seed, "eval", number),
+                          zone_of=zone_of)
             rows.append(rec.row(number, time.perf_counter() - t0))
-            rec.save_trajectory(out / "trajectories", number)
+            traj = rec.trajectory()
+            if traj is not None:
+                write_trajectory(out / "trajectories", number, traj)
             bar.advance(task, 1, success=f"{np.mean([r['success'] for r in rows]):.0%}", steps=rows[-1]["steps"])
     environment.close()
     log.rows = rows
     log.flush()
-    summary = summarise(rows, str(meta.get("model", Path(model).stem)), ph_id, stage)
+    summary = summarise(rows, str(meta.get("model", Path(model).stem)), ph_id, cfg.stage)
     atomic_write_text(out / "summary.json", json.dumps({**asdict(summary), "model_path": str(model)}, indent=2))
     return summary
