@@ -180,7 +180,7 @@ def test_yaml_errors_name_file_and_field(tmp_path):
     path.write_text("name: x\nstiffnes: 3\nsegments: [{outer_radius_mm: 0.4, E_GPa: 50, mu_s: 0.1, mu_k: 0.1}]\n")
     with pytest.raises(DeviceError, match="stiffnes"):
         Device.from_yaml(path)
-    with pytest.raises(DeviceError, match="cannot read"):
+    with pytest.raises(DeviceError, match="file not found"):
         Device.from_yaml(tmp_path / "missing.yaml")
     with pytest.raises(DeviceError, match="unknown device preset"):
         Device.preset("no_such_wire")

@@ -18,10 +18,10 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from gwtool.errors import GwtoolError
+from gwtool.yamlio import parse_yaml, read_text, validation_error
 
 if TYPE_CHECKING:
     from gwtool.rodsim.simulator import RodDescription
@@ -139,19 +139,16 @@ class Device(BaseModel):
         """Load and validate a device YAML; errors name the file and the offending field."""
         path = Path(path)
         try:
-            text = path.read_text(encoding="utf-8")
-        except OSError as exc:
-            raise DeviceError(f"cannot read device file ({exc.strerror or exc})", path) from exc
-        try:
-            data = yaml.safe_load(text)
-        except yaml.YAMLError as exc:
-            raise DeviceError(f"not valid YAML ({str(exc).splitlines()[0]})", path) from exc
+            text = read_text(path)  # bounded, UTF-8; no aliases and bounded depth below
+            data = parse_yaml(text, path)
+        except GwtoolError as exc:
+            raise DeviceError(str(exc).removeprefix(f"{path}: "), path) from None
         if not isinstance(data, dict):
             raise DeviceError("device file must be a mapping of fields (name, segments, ...)", path)
         try:
             return cls.model_validate(data)
         except ValidationError as exc:
-            raise DeviceError(_one_line(exc), path) from None
+            raise DeviceError(str(validation_error(exc, None, text)), path) from None
 
     @classmethod
     def preset(cls, name: str) -> "Device":
@@ -290,13 +287,3 @@ def _positive(field: str, value: float) -> float:
     if not math.isfinite(value) or value <= 0.0:
         raise ValueError(f"{field} must be a finite number > 0, got {value!r}")
     return value
-
-
-def _one_line(exc: ValidationError) -> str:
-    """First pydantic error as 'field a.b.c: message' on one line (plus a count of further ones)."""
-    errors = exc.errors()
-    first = errors[0]
-    loc = ".".join(str(p) for p in first["loc"]) or "(top level)"
-    msg = first["msg"].removeprefix("Value error, ")
-    more = f" (and {len(errors) - 1} more)" if len(errors) > 1 else ""
-    return f"field {loc}: {msg}{more}"
