@@ -100,6 +100,7 @@ PYBIND11_MODULE(_rodsim, m) {
       .def_readwrite("closed", &RodSpec::closed)
       .def_readwrite("total_twist", &RodSpec::total_twist)
       .def_readwrite("straight_rest", &RodSpec::straight_rest)
+      .def_readwrite("sample_spacing", &RodSpec::sample_spacing)
       .def("validate", [](const RodSpec& s) { validate(s); });
 
   py::class_<StepResult>(m, "StepResult")
@@ -119,6 +120,29 @@ PYBIND11_MODULE(_rodsim, m) {
       .def_readonly("theta_base", &DriveState::theta_base)
       .def_readonly("inserted", &DriveState::inserted)
       .def_readonly("roller_angle", &DriveState::roller_angle);
+
+  py::class_<GripSpec>(m, "GripSpec")
+      .def(py::init<>())
+      .def_property(
+          "point", [](const GripSpec& g) { return g.point; }, [](GripSpec& g, const Vec3& v) { g.point = v; })
+      .def_property(
+          "axis", [](const GripSpec& g) { return g.axis; }, [](GripSpec& g, const Vec3& v) { g.axis = v; })
+      .def_readwrite("normal_force", &GripSpec::normal_force)
+      .def_readwrite("mu_s", &GripSpec::mu_s)
+      .def_readwrite("mu_k", &GripSpec::mu_k)
+      .def_readwrite("axial_stiffness", &GripSpec::axial_stiffness)
+      .def_readwrite("torsional_stiffness", &GripSpec::torsional_stiffness)
+      .def_readwrite("lateral_stiffness", &GripSpec::lateral_stiffness)
+      .def_readwrite("driven", &GripSpec::driven)
+      .def("validate", [](const GripSpec& g) { validate(g); });
+
+  py::class_<GripLag>(m, "GripLag")
+      .def_readonly("edge", &GripLag::edge)
+      .def_readonly("t", &GripLag::t)
+      .def_readonly("force", &GripLag::force)
+      .def_readonly("torque", &GripLag::torque)
+      .def_readonly("slipped", &GripLag::slipped)
+      .def_readonly("slipped_angle", &GripLag::slipped_angle);
 
   py::class_<SimState>(m, "SimState")
       .def_readonly("time", &SimState::time)
@@ -144,7 +168,10 @@ PYBIND11_MODULE(_rodsim, m) {
                            static_cast<int>(sdf.cols()), spacing, depth);
            })
       .def("set_tube_lumen", [](Simulator& s, const RowMatX& segs) { s.set_tube_lumen(to_segments(segs)); })
-      .def("set_catheter", [](Simulator& s, const RowMatX& segs) { s.set_catheter(to_segments(segs)); })
+      .def(
+          "set_catheter",
+          [](Simulator& s, const RowMatX& segs, double mu_s, double mu_k) { s.set_catheter(to_segments(segs), mu_s, mu_k); },
+          py::arg("segments"), py::arg("mu_s") = -1.0, py::arg("mu_k") = -1.0)
       .def("clear_lumen", &Simulator::clear_lumen)
       .def("add_plane", &Simulator::add_plane)
       .def("add_cylinder", &Simulator::add_cylinder)
@@ -163,6 +190,11 @@ PYBIND11_MODULE(_rodsim, m) {
       .def("set_drive", [](Simulator& s, const RowMat3& path, double s_base, int base_nodes) {
         s.set_drive(to_points(path), s_base, base_nodes);
       })
+      .def("add_grip", &Simulator::add_grip, py::arg("grip"))
+      .def("clear_grips", &Simulator::clear_grips)
+      .def("set_roller_drive", &Simulator::set_roller_drive)
+      .def("grips", &Simulator::grips)
+      .def("grip_spec", &Simulator::grip_spec)
       .def("step", &Simulator::step, py::arg("nsteps") = 1, py::call_guard<py::gil_scoped_release>())
       .def("static_solve", &Simulator::static_solve, py::arg("load_steps") = 1, py::call_guard<py::gil_scoped_release>())
       .def("command", &Simulator::command, py::arg("advance"), py::arg("rotate"), py::arg("substeps"),

@@ -2,6 +2,8 @@
 // positive in free space: a 2D lumen (mask SDF) confined between two channel plates, or a 3D
 // tube tree, each united with the guiding catheter's interior (max of the SDFs); plus planes
 // and cylinders for validation set-ups. Contact is an IPC barrier on d = sdf - r per sample.
+// Where the catheter's interior gives a surface its value, the contact is with the catheter wall
+// (SurfacePoint::catheter), whose friction coefficients may differ from the vessel's.
 #pragma once
 #include <limits>
 #include <vector>
@@ -14,6 +16,7 @@ struct SurfacePoint {
   double d;     // signed distance, positive in free space [m]
   Vec3 grad;    // gradient of d
   Mat3 hess;    // Hessian of d
+  bool catheter = false;  // d is the catheter interior's (the wall touched is the catheter's)
 };
 
 struct Plane {
@@ -44,8 +47,11 @@ class Environment {
     sdf2d_ = Sdf2d();
     rebuild();
   }
-  void set_catheter(TubeSet cath) {
+  // The catheter interior; mu < 0: the rod's own coefficients against its wall.
+  void set_catheter(TubeSet cath, double mu_s = -1.0, double mu_k = -1.0) {
     cath_ = std::move(cath);
+    cath_mu_s_ = mu_s;
+    cath_mu_k_ = mu_k;
     rebuild();
   }
   void clear_lumen() {
@@ -73,6 +79,9 @@ class Environment {
   // Friction coefficients of surface k, negative when the rod's own apply.
   double mu_s(int k) const { return mus_[k]; }
   double mu_k(int k) const { return muk_[k]; }
+  // Friction coefficients against the catheter wall, negative when the rod's own apply.
+  double catheter_mu_s() const { return cath_mu_s_; }
+  double catheter_mu_k() const { return cath_mu_k_; }
   bool has_lumen() const { return !sdf2d_.empty() || !tubes_.empty() || !cath_.empty(); }
   const Sdf2d& sdf2d() const { return sdf2d_; }
   const TubeSet& tubes() const { return tubes_; }
@@ -101,8 +110,10 @@ class Environment {
     // The union with the catheter interior: true if the catheter is the larger (then sp holds
     // its value and, when wanted, its derivatives).
     auto unite = [&](SurfacePoint& sp) {
+      sp.catheter = false;
       if (!(has_cath && ch.value > sp.d)) return false;
       sp.d = ch.value;
+      sp.catheter = true;
       if (sp.d < deriv_below) {
         if (!cath_done && ch.seg >= 0) cath_.derivs(p, ch, cath_grad, cath_hess);
         cath_done = true;
@@ -113,11 +124,13 @@ class Environment {
     };
     int k = 0;
     if (covered && !sdf2d_.empty()) {
-      out[k++].d = ch.value;
-      out[k++].d = ch.value;
-      out[k++].d = ch.value;
+      for (int c = 0; c < 3; ++c) {
+        out[k].d = ch.value;
+        out[k++].catheter = true;
+      }
     } else if (covered && !tubes_.empty()) {
-      out[k++].d = ch.value;
+      out[k].d = ch.value;
+      out[k++].catheter = true;
     } else if (!sdf2d_.empty()) {
       SurfacePoint& w = out[k++];
       w.d = sdf2d_.value(p.x(), p.y());
@@ -152,6 +165,7 @@ class Environment {
     } else if (has_cath) {
       SurfacePoint& w = out[k++];
       w.d = ch.value;
+      w.catheter = true;
       if (w.d < deriv_below) {
         w.grad.setZero();
         w.hess.setZero();
@@ -160,6 +174,7 @@ class Environment {
     }
     for (const Plane& pl : planes_) {
       SurfacePoint& s = out[k++];
+      s.catheter = false;
       s.d = pl.normal.dot(p - pl.point);
       if (s.d < deriv_below) {
         s.grad = pl.normal;
@@ -168,6 +183,7 @@ class Environment {
     }
     for (const Cylinder& c : cylinders_) {
       SurfacePoint& s = out[k++];
+      s.catheter = false;
       const Vec3 w = p - c.point;
       const Vec3 radial = w - w.dot(c.axis) * c.axis;
       const double rho = std::max(radial.norm(), 1e-12);
@@ -206,6 +222,7 @@ class Environment {
   Sdf2d sdf2d_;
   double depth_ = 0.0;
   TubeSet tubes_, cath_;
+  double cath_mu_s_ = -1.0, cath_mu_k_ = -1.0;
   std::vector<Plane> planes_;
   std::vector<Cylinder> cylinders_;
   std::vector<SurfaceKind> kinds_;

@@ -35,6 +35,12 @@ void Drive::attach(const std::vector<Vec3>& path, double s_base, int base_nodes)
   s_.drive.theta_base = s_.q[m_.tdof(0)];
 }
 
+void Drive::attach_rollers() {
+  base_nodes_ = 0;
+  rollers_ = true;
+  s_.drive = DriveState();
+}
+
 void Drive::set_targets(double s_base, double theta_base) {
   double S = 0.0;
   for (int i = 0; i < base_nodes_; ++i) {
@@ -45,7 +51,7 @@ void Drive::set_targets(double s_base, double theta_base) {
 }
 
 StepResult Drive::command(double advance, double rotate, int substeps, double duration) {
-  check_field(base_nodes_ > 0, "drive: no drive attached (set_drive first)");
+  check_field(base_nodes_ > 0 || rollers_, "drive: no drive attached (set_drive or set_roller_drive first)");
   check_field(substeps >= 1 && substeps <= 10000, "substeps: must lie in [1, 10000]");
   check_field(std::isfinite(duration) && duration > 0, "command_duration_s: must be positive");
   check_field(std::isfinite(advance), "advance_mm: must be finite");
@@ -77,7 +83,16 @@ bool Drive::subcommand(double advance, double rotate, int substeps, double h, St
   const DriveState d0 = s_.drive;
   for (int k = 1; k <= substeps; ++k) {
     const double frac = static_cast<double>(k) / substeps;
-    set_targets(d0.s_base + advance * frac, d0.theta_base + rotate * frac);
+    if (rollers_) {
+      // The roller surface's motion over this step; the grip term ties the wire to it.
+      const double prev = static_cast<double>(k - 1) / substeps;
+      s_.drive.grip_from = d0.inserted + advance * prev;
+      s_.drive.grip_to = d0.inserted + advance * frac;
+      s_.drive.grip_angle_from = d0.roller_angle + rotate * prev;
+      s_.drive.grip_angle_to = d0.roller_angle + rotate * frac;
+    } else {
+      set_targets(d0.s_base + advance * frac, d0.theta_base + rotate * frac);
+    }
     const double spin = advance == 0.0 ? rotate / substeps : 0.0;
     const bool guess = spin != 0.0 && p_.spin_predictor && predict_spin(spin);
     if (!stepper_.substep(h, guess ? &guess_ : nullptr, res)) return false;
@@ -86,6 +101,8 @@ bool Drive::subcommand(double advance, double rotate, int substeps, double h, St
   s_.drive.theta_base = d0.theta_base + rotate;
   s_.drive.inserted = d0.inserted + advance;
   s_.drive.roller_angle = d0.roller_angle + rotate;
+  s_.drive.grip_from = s_.drive.grip_to = s_.drive.inserted;
+  s_.drive.grip_angle_from = s_.drive.grip_angle_to = s_.drive.roller_angle;
   return true;
 }
 

@@ -6,6 +6,9 @@
 // command of its own (so rotate(90 deg) is rotate(45 deg) twice, and the simulated time grows
 // with the count); one that would need more than max_subcommands is rejected. A rotation starts
 // Newton from the wire spun rigidly about itself (the spin predictor).
+// Two ways to hold the wire: attach() prescribes the base nodes on the path (the wire driven
+// rigidly at its base), attach_rollers() leaves the whole wire free and moves the surface of the
+// driven grip (terms/grips.hpp: the roller pair, which grips by friction and can slip).
 #pragma once
 #include <vector>
 #include "constraints.hpp"
@@ -23,7 +26,13 @@ class Drive {
 
   // Clamp nodes 0 .. base_nodes-1 and edge 0's twist to the path, node 0 at arc length s_base [m].
   void attach(const std::vector<Vec3>& path, double s_base, int base_nodes);
-  void detach() { base_nodes_ = 0; }
+  // Drive the surface of the driven grip instead (its advance and rotation start at zero).
+  void attach_rollers();
+  void detach() {
+    base_nodes_ = 0;
+    rollers_ = false;
+  }
+  bool rollers() const { return rollers_; }
 
   // Advance [m] and rotate [rad] at the base over `substeps` implicit steps of duration/substeps
   // [s]; all or nothing (a failure rolls the whole command back and reports it).
@@ -41,6 +50,7 @@ class Drive {
   SimState& s_;
   Path path_;
   int base_nodes_ = 0;
+  bool rollers_ = false;
   int bend_vertex_ = -1;  // first vertex with a rest curvature (the angled tip), -1 if none
   VecX guess_;            // the spin predictor's Newton start (allocated once)
 };

@@ -19,6 +19,9 @@ struct RodSpec {
   bool closed = false;
   double total_twist = 0.0;  // closed rods: twist added at the closing vertex [rad]
   bool straight_rest = false;  // rest curvature zero (naturally straight) whatever the rest shape
+  // Per edge: contact samples at most this far apart [m] (empty: SimParams::sample_spacing for all),
+  // so that edges that only ever lie in a gently curved catheter are sampled sparsely.
+  std::vector<double> sample_spacing;
 };
 
 struct RodModel {
@@ -29,6 +32,7 @@ struct RodModel {
   bool closed = false;
   double total_twist = 0.0;
   std::vector<double> radius, EI, GJ, EA, density, mu_s, mu_k;  // per edge
+  std::vector<double> sample_spacing;                           // per edge, or empty
   std::vector<double> rest_len;                                 // per edge
   // Vertex v couples edges ve[v] (e) and vf[v] (f) around node vn[v].
   std::vector<int> ve, vf, vn;
@@ -76,6 +80,7 @@ inline RodModel build_model(const RodSpec& spec) {
   m.mu_k = per_edge(spec.mu_k, "mu_k", false);
   for (int j = 0; j < m.ne; ++j)
     check_field(m.mu_k[j] <= m.mu_s[j], "mu_k: kinetic friction must not exceed static friction (mu_s)");
+  if (!spec.sample_spacing.empty()) m.sample_spacing = per_edge(spec.sample_spacing, "sample_spacing_mm", true);
 
   const auto& X = spec.rest_positions;
   for (const Vec3& x : X) check_field(x.allFinite(), "rest_positions_mm: must be finite");

@@ -1,6 +1,6 @@
 // Contact samples along the rod's edges: points p = (1 - s) x_a + s x_b, dense enough that an
-// edge cannot cut a corner of the lumen (SimParams::sample_spacing, min_samples), shared by the
-// barrier contact and the lagged friction.
+// edge cannot cut a corner of the lumen (SimParams::sample_spacing, or the rod's own per-edge
+// spacing; min_samples), shared by the barrier contact and the lagged friction.
 #pragma once
 #include <algorithm>
 #include <array>
@@ -23,13 +23,14 @@ inline Vec3 sample_point(const Sample& smp, const VecX& q) {
 
 inline std::vector<Sample> contact_samples(const RodModel& m, double spacing, int min_samples) {
   constexpr double kMaxSamples = 1e7;  // a bound on memory whatever the settings
+  auto edge_spacing = [&](int j) { return m.sample_spacing.empty() ? spacing : m.sample_spacing[j]; };
   double total = 0;
-  for (int j = 0; j < m.ne; ++j) total += std::max<double>(min_samples, std::ceil(m.rest_len[j] / spacing));
+  for (int j = 0; j < m.ne; ++j) total += std::max<double>(min_samples, std::ceil(m.rest_len[j] / edge_spacing(j)));
   check_field(total <= kMaxSamples, "sample_spacing: would need more than 1e7 contact samples");
   std::vector<Sample> out;
   out.reserve(static_cast<size_t>(total) + 1);
   for (int j = 0; j < m.ne; ++j) {
-    const int cnt = std::max(min_samples, static_cast<int>(std::ceil(m.rest_len[j] / spacing - 1e-9)));
+    const int cnt = std::max(min_samples, static_cast<int>(std::ceil(m.rest_len[j] / edge_spacing(j) - 1e-9)));
     const int a = m.node_a(j), b = m.node_b(j);
     Sample smp;
     smp.edge = j;

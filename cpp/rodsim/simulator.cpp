@@ -58,6 +58,7 @@ Simulator::Simulator(const RodSpec& spec, const SimParams& params)
   loads_ = &potential_.add(std::make_unique<ExternalLoads>(ctx_));
   potential_.add(std::make_unique<BarrierContact>(ctx_));
   friction_ = &potential_.add(std::make_unique<LaggedFriction>(ctx_));
+  grips_ = &potential_.add(std::make_unique<Grips>(ctx_));
   environment_changed();
 }
 
@@ -97,9 +98,11 @@ void Simulator::set_tube_lumen(std::vector<TubeSegment> tubes) {
   environment_changed();
 }
 
-void Simulator::set_catheter(std::vector<TubeSegment> tubes) {
+void Simulator::set_catheter(std::vector<TubeSegment> tubes, double mu_s, double mu_k) {
   check_tubes(tubes);
-  env_.set_catheter(TubeSet(std::move(tubes)));
+  check_field(std::isfinite(mu_s) && std::isfinite(mu_k) && (mu_s < 0 || mu_k <= mu_s),
+              "catheter mu_k: kinetic friction must not exceed static friction (mu_s)");
+  env_.set_catheter(TubeSet(std::move(tubes)), mu_s, mu_k < 0 && mu_s >= 0 ? mu_s : mu_k);
   environment_changed();
 }
 
@@ -153,6 +156,24 @@ void Simulator::set_drive(const std::vector<Vec3>& path, double s_base, int base
   drive_.attach(path, s_base, base_nodes);
 }
 
+int Simulator::add_grip(const GripSpec& g) {
+  grips_->add_grip(g, s_);
+  stepper_.resize_lag(s_.lag.size());  // the snapshots take the grips' state too
+  return grips_->count() - 1;
+}
+
+void Simulator::clear_grips() {
+  grips_->clear(s_);
+  stepper_.resize_lag(s_.lag.size());
+}
+
+void Simulator::set_roller_drive() {
+  bool driven = false;
+  for (int k = 0; k < grips_->count(); ++k) driven = driven || grips_->spec(k).driven;
+  check_field(driven, "roller drive: add a driven grip (the rollers) first");
+  drive_.attach_rollers();
+}
+
 StepResult Simulator::step(int nsteps) { return stepper_.step(nsteps); }
 StepResult Simulator::static_solve(int load_steps) { return stepper_.static_solve(load_steps); }
 StepResult Simulator::command(double advance, double rotate, int substeps, double duration) {
@@ -161,6 +182,7 @@ StepResult Simulator::command(double advance, double rotate, int substeps, doubl
 
 void Simulator::restore(const SimState& s) {
   check_field(s.q.size() == s_.q.size(), "snapshot: taken from a different rod");
+  check_field(s.grips.size() == s_.grips.size(), "snapshot: taken with different grips");
   const size_t cap = s_.lag.size();
   assign(s_, s);
   if (s_.lag.size() != cap) {

@@ -17,6 +17,7 @@
 #include "state.hpp"
 #include "stepper.hpp"
 #include "terms/external_loads.hpp"
+#include "terms/grips.hpp"
 #include "terms/lagged_friction.hpp"
 
 namespace rodsim {
@@ -38,7 +39,8 @@ class Simulator {
   // 2D lumen: signed distances [m] row-major (rows = y) on a grid of `spacing` [m], channel depth [m].
   void set_lumen2d(std::vector<double> sdf, int rows, int cols, double spacing, double depth);
   void set_tube_lumen(std::vector<TubeSegment> tubes);  // 3D vessel tree
-  void set_catheter(std::vector<TubeSegment> tubes);    // guiding catheter interior
+  // Guiding catheter interior (with the drive line's tubes); mu < 0: the rod's own coefficients.
+  void set_catheter(std::vector<TubeSegment> tubes, double mu_s = -1.0, double mu_k = -1.0);
   void clear_lumen();
   void add_plane(const Vec3& point, const Vec3& normal, double mu_s, double mu_k);  // mu < 0: the rod's own
   void add_cylinder(const Vec3& point, const Vec3& axis, double radius, double mu_s, double mu_k);
@@ -54,6 +56,12 @@ class Simulator {
   void set_node_forces(const std::vector<Vec3>& f);
   void set_end_moment(double M, const Vec3& axis);
   void set_drive(const std::vector<Vec3>& path, double s_base, int base_nodes);
+  // Grips (the roller pair, a hemostasis valve) and the roller drive that moves the driven grip.
+  int add_grip(const GripSpec& g);
+  void clear_grips();
+  void set_roller_drive();
+  const std::vector<GripLag>& grips() const { return s_.grips; }
+  const GripSpec& grip_spec(int k) const { return grips_->spec(k); }
 
   // --- time stepping -------------------------------------------------------
   StepResult step(int nsteps);
@@ -93,6 +101,7 @@ class Simulator {
   Potential potential_;
   ExternalLoads* loads_ = nullptr;      // owned by potential_
   LaggedFriction* friction_ = nullptr;  // owned by potential_
+  Grips* grips_ = nullptr;              // owned by potential_
   Constraints cons_;
   NewtonSolver newton_;
   Stepper stepper_;

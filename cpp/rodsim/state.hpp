@@ -13,6 +13,23 @@ struct DriveState {
   double theta_base = 0.0;  // material angle of edge 0 [rad]
   double inserted = 0.0;    // total advance applied [m]
   double roller_angle = 0.0;  // total rotation applied [rad]
+  // Roller drive (terms/grips.hpp): the driven grip surface's advance [m] and rotation [rad] at the
+  // start and the end of the step being solved (equal outside a command).
+  double grip_from = 0.0, grip_to = 0.0;
+  double grip_angle_from = 0.0, grip_angle_to = 0.0;
+};
+
+// A grip's hold on the wire (terms/grips.hpp): the material point at its station and the tie's
+// anchors in the frame of the grip surface, so that a stuck grip keeps its elastic deflection.
+struct GripLag {
+  int edge = -1;          // edge holding the material point at the station (-1: none)
+  double t = 0.0;         // its position along the edge in [0, 1]
+  double anchor = 0.0;    // axial coordinate of the tie's rest point, relative to the grip surface [m]
+  double anchor_angle = 0.0;  // the edge angle at the tie's rest, relative to the grip surface [rad]
+  double force = 0.0;     // axial force the grip exerts on the wire at the last committed step [N]
+  double torque = 0.0;    // torque about the wire axis it exerts [N m]
+  double slipped = 0.0;   // total axial slip of the wire through the grip so far [m]
+  double slipped_angle = 0.0;  // total rotational slip [rad]
 };
 
 // A friction contact lagged from the start of a step: normal force and tangent plane frozen.
@@ -35,6 +52,7 @@ struct SimState {
   bool lag_valid = false;         // false: rebuild the lag from the state before the next step
   VecX target, presc_vel;         // prescribed dof values at the end of the next step, and their rates
   DriveState drive;
+  std::vector<GripLag> grips;     // one per grip, in the order they were added
   double time = 0;                // simulated time [s]
   long steps = 0;                 // committed steps
 };
@@ -54,6 +72,7 @@ inline void assign(SimState& dst, const SimState& src) {
   dst.target = src.target;
   dst.presc_vel = src.presc_vel;
   dst.drive = src.drive;
+  dst.grips = src.grips;
   dst.time = src.time;
   dst.steps = src.steps;
 }

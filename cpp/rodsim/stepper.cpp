@@ -52,6 +52,7 @@ bool Stepper::interval(double h, bool dynamic, double f0, double f1, int depth, 
   info.dynamic = dynamic;
   // A static solve that is halved also ramps the loads (continuation).
   info.load_scale = dynamic ? 1.0 : load0_ + f1 * (load1_ - load0_);
+  info.ramp = f1;
   qn_ = s_.q;
   pot_.begin_solve(info, s_);
   int it = 0;

@@ -66,6 +66,7 @@ bool BarrierContact::add(const VecX& q, Assembly& a, Record* rec) {
           cp.normal = sp[c].grad / gn;
           cp.p = p;
           cp.theta = q[smp.idx[3]];
+          cp.catheter = sp[c].catheter;
           rec->contacts.push_back(cp);
         }
       }

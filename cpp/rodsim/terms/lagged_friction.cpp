@@ -73,8 +73,11 @@ void LaggedFriction::build(const Record& rec, SimState& s) {
     L.sample = cp.sample;
     L.surface = cp.surface;
     L.lambda = cp.lambda;
-    L.mu_s = env.mu_s(cp.surface) >= 0 ? env.mu_s(cp.surface) : m.mu_s[j];
-    L.mu_k = env.mu_k(cp.surface) >= 0 ? env.mu_k(cp.surface) : m.mu_k[j];
+    // A surface's own coefficients, else the catheter's where its wall was touched, else the rod's.
+    const double ms = env.mu_s(cp.surface) >= 0 ? env.mu_s(cp.surface) : cp.catheter ? env.catheter_mu_s() : -1.0;
+    const double mk = env.mu_k(cp.surface) >= 0 ? env.mu_k(cp.surface) : cp.catheter ? env.catheter_mu_k() : -1.0;
+    L.mu_s = ms >= 0 ? ms : m.mu_s[j];
+    L.mu_k = mk >= 0 ? mk : m.mu_k[j];
     if (L.mu_k > L.mu_s) L.mu_k = L.mu_s;
     L.t1 = any_perpendicular(nrm);
     L.t2 = nrm.cross(L.t1);

@@ -32,6 +32,7 @@ enum TermKind : unsigned {
   kExternal = 4u,
   kContact = 8u,
   kFriction = 16u,
+  kGrip = 32u,
   kAllTerms = ~0u,
 };
 
@@ -51,6 +52,7 @@ struct StepInfo {
   double h = 0.0;           // time step [s]; unused by a static solve
   bool dynamic = false;     // false: a static solve (no inertia)
   double load_scale = 1.0;  // fraction of the dead loads applied (static continuation)
+  double ramp = 1.0;        // fraction of the step's prescribed motion reached at its end (a halved step: < 1)
 };
 
 // A wall contact of the committed state, recorded for the friction lag.
@@ -60,6 +62,7 @@ struct ContactPoint {
   Vec3 normal;        // unit normal into free space
   Vec3 p;             // contact point [m]
   double theta = 0;   // twist of the sample's edge [rad]
+  bool catheter = false;  // the wall touched is the catheter's
 };
 
 // Forces at the committed state of a step (filled when an evaluation is asked to record).
