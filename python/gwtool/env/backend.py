@@ -9,7 +9,7 @@ every backend, so an agent sees the same state and earns the same rewards in sim
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any, Protocol, Sequence
+from typing import Any, Mapping, Protocol, Sequence
 
 import numpy as np
 
@@ -52,25 +52,42 @@ class SimBackend:
 
     failure = SIM_ERROR
 
-    def __init__(self, phantom, device: Any = None, seed: int | None = None, command_duration_s: float = 0.1) -> None:
+    def __init__(self, phantom, device: Any = None, seed: int | None = None, command_duration_s: float = 0.1,
+                 setup: Any = None, wire_config: Mapping[str, Any] | None = None) -> None:
         from gwtool.rodsim import Catheter, Lumen2D, TubeTree, Wire
+        from gwtool.rodsim.setup import apply_wire_setup, load_setup
 
         self.phantom = ph = phantom
         self.is_3d = bool(getattr(ph, "is_3d", False))
         self._camera = ph.camera if self.is_3d else None
         self.mm_per_px = float(ph.mm_per_px)
-        dev = load_device(device)
+        self.setup = st = load_setup(setup)
+        # The set-up names the wire; an explicit device wins (its friction and tip scale still apply).
+        dev = apply_wire_setup(load_device(device if device is not None else st.wire.device), st.wire)
+        wire_cfg = dict(wire_config or {})
         if self.is_3d:
             tubes = ph.tubes_mm
             lumen = TubeTree(polylines_mm=[t[0] for t in tubes], radii_mm=[t[1] for t in tubes])
-            path_mm = np.asarray(ph.catheter_path_mm, dtype=np.float64)
+            approach = np.asarray(ph.catheter_path_mm, dtype=np.float64)
+            up = -np.asarray(self._camera.rotation[2], dtype=np.float64)  # towards the camera
         else:
-            lumen = Lumen2D(np.asarray(ph.mask, dtype=bool), float(ph.mm_per_px), float(ph.depth_mm))
-            path_mm = np.asarray(ph.catheter_path_px, dtype=np.float64) * float(ph.mm_per_px)
-        cath = Catheter(path_mm=path_mm, inner_diameter_mm=float(ph.catheter_inner_diameter_mm))
+            depth = float(st.phantom.depth_mm if st.phantom.depth_mm is not None else ph.depth_mm)
+            lumen = Lumen2D(np.asarray(ph.mask, dtype=bool), float(ph.mm_per_px), depth)
+            approach = np.asarray(ph.catheter_path_px, dtype=np.float64) * float(ph.mm_per_px)
+            approach = np.hstack([approach, np.zeros((len(approach), 1))])
+            up = np.array([0.0, 0.0, 1.0])  # out of the phantom's plane, towards the camera
+        inner = float(st.catheter.inner_diameter_mm or ph.catheter_inner_diameter_mm)
+        if wire_cfg.get("length_mm") is None:
+            # The whole wire: the set-up's catheter path, its tip at the ostium along the phantom's approach.
+            direction = approach[-1] - approach[-2]
+            path_mm = st.catheter_path_mm(approach[-1], direction, up)
+        else:
+            path_mm = approach  # the distal model lies along the phantom's straight approach
+        cath = Catheter(path_mm=path_mm, inner_diameter_mm=inner, mu_s=st.catheter.mu_s, mu_k=st.catheter.mu_k)
         try:
-            self.wire = Wire(dev, lumen, cath, tip_offset_mm=0.0, seed=int(seed or 0), command_duration_s=command_duration_s)
-        except ValueError as exc:
+            self.wire = Wire(dev, lumen, cath, tip_offset_mm=0.0, seed=int(seed or 0), command_duration_s=command_duration_s,
+                             drive=st.drive, **wire_cfg)
+        except (ValueError, TypeError) as exc:
             raise GwtoolError(f"cannot place the wire in this phantom: {exc}", getattr(ph, "id", None)) from None
         self._start = self.wire.snapshot()
 
@@ -136,12 +153,12 @@ def load_device(device):
 
 
 def make_backend(backend: Any, phantom, device: Any, seed: int | None, config, camera: Any = None,
-                 robot: Any = None) -> Any:
+                 robot: Any = None, setup: Any = None, wire_config: Mapping[str, Any] | None = None) -> Any:
     """The backend named by GuidewireEnv's `backend` argument: None/"sim", "robot://HOST:PORT", or an object."""
     if backend is None or backend == "sim":
         if camera is not None or robot is not None:
             raise GwtoolError("camera= and robot= apply only to a robot backend (backend='robot://HOST:PORT')")
-        return SimBackend(phantom, device, seed, config.command_duration_s)
+        return SimBackend(phantom, device, seed, config.command_duration_s, setup=setup, wire_config=wire_config)
     if isinstance(backend, str):
         if backend.startswith(("robot://", "robot+tcp://")):
             from gwtool.robot.backend import RobotBackend

@@ -100,6 +100,8 @@ class GuidewireEnv(gym.Env):
         backend: Any = None,
         camera: Any = None,
         robot: Any = None,
+        setup: Any = None,
+        wire_config: Mapping[str, Any] | None = None,
         **overrides: Any,
     ) -> None:
         self._init_kwargs = dict(
@@ -107,7 +109,10 @@ class GuidewireEnv(gym.Env):
             render_mode=render_mode, max_steps=max_steps, config=config, **overrides,
         )
         # backend: None/"sim" (rodsim) or "robot://HOST:PORT"; camera and robot (RobotConfig) configure a robot.
-        self._init_kwargs.update({k: v for k, v in (("backend", backend), ("camera", camera), ("robot", robot)) if v is not None})
+        # setup: the bench around the wire (gwtool.rodsim.setup: a preset name, a YAML file or a Setup);
+        # wire_config: WireConfig overrides of the simulated wire ({"length_mm": 200}: the distal model).
+        self._init_kwargs.update({k: v for k, v in (("backend", backend), ("camera", camera), ("robot", robot),
+                                                    ("setup", setup), ("wire_config", wire_config)) if v is not None})
         cfg = config if isinstance(config, EnvConfig) else EnvConfig.from_mapping(config)
         if max_steps is not None:
             overrides["max_steps"] = max_steps
@@ -125,7 +130,10 @@ class GuidewireEnv(gym.Env):
         self.target_names = resolve_targets(ph, stage, targets)
         self.stage = stage
         self.specs = {n: TaskSpec.from_target(n, ph.targets[n], cfg) for n in self.target_names}
-        self.backend = make_backend(backend, ph, device, seed, cfg, camera=camera, robot=robot)
+        if backend not in (None, "sim") and (setup is not None or wire_config is not None):
+            raise GwtoolError("setup= and wire_config= apply only to the simulator backend")
+        self.backend = make_backend(backend, ph, device, seed, cfg, camera=camera, robot=robot, setup=setup,
+                                    wire_config=wire_config)
         self.drive = RollerDrive(cfg.advance_mm, cfg.rotate_deg, cfg.max_roller_deg, cfg.initial_rotation_sign)
         self.focus = FocusRenderer(ph.mask, cfg)
         self._overview: OverviewRenderer | None = None

@@ -270,7 +270,13 @@ class Device(BaseModel):
         fine_length_mm: float | None = None,
     ) -> dict[str, Any]:
         """The fields of the `RodDescription` as numpy arrays (rest positions and per-edge materials)."""
-        edges = self.edge_lengths_mm(length_mm, tip_spacing_mm, shaft_spacing_mm, fine_length_mm)
+        return self.arrays_for_edges(self.edge_lengths_mm(length_mm, tip_spacing_mm, shaft_spacing_mm, fine_length_mm))
+
+    def arrays_for_edges(self, edges_mm: np.ndarray) -> dict[str, Any]:
+        """The `RodDescription` fields of the wire cut into the given edges (mm, from the proximal end)."""
+        edges = np.asarray(edges_mm, dtype=float)
+        if edges.ndim != 1 or edges.size == 0 or not np.all(np.isfinite(edges)) or np.any(edges <= 0):
+            raise ValueError("edges_mm: expected positive finite edge lengths")
         total = float(edges.sum())
         u = np.concatenate([[0.0], np.cumsum(edges)])
         u[-1] = total

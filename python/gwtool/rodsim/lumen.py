@@ -102,11 +102,14 @@ class TubeTree:
 
 @dataclass
 class Catheter:
-    """Guiding catheter: a tube of inner diameter `inner_diameter_mm` along `path_mm` (k, 2|3);
-    the last point is the catheter tip at the ostium. 2D paths lie in the plane z = 0."""
+    """Guiding catheter: a tube of inner diameter `inner_diameter_mm` along `path_mm` (k, 2|3) from its
+    hub to its tip at the ostium (the last point); 2D paths lie in the plane z = 0. mu_s, mu_k: friction
+    of the wire against its wall (None: the wire's own coefficients)."""
 
     path_mm: np.ndarray
     inner_diameter_mm: float = 1.8
+    mu_s: float | None = None
+    mu_k: float | None = None
 
     def __post_init__(self) -> None:
         p = np.asarray(self.path_mm, dtype=np.float64)
@@ -122,6 +125,10 @@ class Catheter:
             raise ValueError("path_mm: all points coincide")
         if not (np.isfinite(self.inner_diameter_mm) and self.inner_diameter_mm > 0):
             raise ValueError(f"inner_diameter_mm: must be positive, got {self.inner_diameter_mm}")
+        if (self.mu_s is None) != (self.mu_k is None):
+            raise ValueError("mu_k: give both catheter friction coefficients or neither")
+        if self.mu_s is not None and not (0 <= self.mu_k <= self.mu_s and np.isfinite(self.mu_s)):
+            raise ValueError(f"mu_k: need 0 <= mu_k <= mu_s, got mu_s={self.mu_s}, mu_k={self.mu_k}")
         self.path_mm = p
 
     @property
@@ -136,7 +143,7 @@ class Catheter:
         d = self.path_mm[1] - self.path_mm[0]
         d /= np.linalg.norm(d)
         start = self.path_mm[0] - d * short
-        return Catheter(np.vstack([start, self.path_mm]), self.inner_diameter_mm)
+        return Catheter(np.vstack([start, self.path_mm]), self.inner_diameter_mm, self.mu_s, self.mu_k)
 
     def segments_si(self) -> np.ndarray:
         r = 0.5 * self.inner_diameter_mm

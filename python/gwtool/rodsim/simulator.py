@@ -63,6 +63,7 @@ class RodDescription:
     closed: bool = False
     total_twist: float = 0.0
     straight_rest: bool = False
+    sample_spacing_mm: Any = None  # per edge: contact samples at most this far apart (None: SimParams')
 
     def __post_init__(self) -> None:
         self.rest_positions_mm = _points("rest_positions_mm", self.rest_positions_mm)
@@ -71,6 +72,8 @@ class RodDescription:
             setattr(self, name, _per_edge(name, getattr(self, name), ne))
         if self.positions_mm is not None:
             self.positions_mm = _points("positions_mm", self.positions_mm)
+        if self.sample_spacing_mm is not None:
+            self.sample_spacing_mm = _per_edge("sample_spacing_mm", self.sample_spacing_mm, ne)
         self.to_core().validate()
 
     @property
@@ -93,6 +96,8 @@ class RodDescription:
         spec.closed = bool(self.closed)
         spec.total_twist = float(self.total_twist)
         spec.straight_rest = bool(self.straight_rest)
+        if self.sample_spacing_mm is not None:
+            spec.sample_spacing = self.sample_spacing_mm * MM
         return spec
 
     @classmethod
@@ -299,7 +304,38 @@ class Simulator:
         elif lumen is not None:
             raise ValueError(f"lumen: expected Lumen2D or TubeTree, got {type(lumen).__name__}")
         if catheter is not None:
-            self._core.set_catheter(catheter.segments_si())
+            self.set_catheter_tubes(catheter.segments_si(), catheter.mu_s, catheter.mu_k)
+
+    def set_catheter_tubes(self, segments_si: np.ndarray, mu_s: float | None = None, mu_k: float | None = None) -> None:
+        """The catheter surface as (m, 8) tube segments [m] (ax ay az bx by bz ra rb), united with the
+        lumen; mu None: the rod's own coefficients against its wall."""
+        self._core.set_catheter(np.ascontiguousarray(segments_si, dtype=np.float64), _mu(mu_s), _mu(mu_k))
+
+    def add_grip(self, point_mm: Sequence[float], axis: Sequence[float], normal_force_n: float, mu_s: float, mu_k: float,
+                 axial_stiffness_n_per_m: float, torsional_stiffness_nm_per_rad: float,
+                 lateral_stiffness_n_per_m: float = 1e4, driven: bool = False) -> int:
+        """A friction grip at a station of a straight drive line (terms/grips.hpp): the roller pair
+        (driven: moves with the robot's commands) or a hemostasis valve. Returns its index."""
+        g = _rodsim.GripSpec()
+        g.point = np.asarray(point_mm, float) * MM
+        g.axis = np.asarray(axis, float)
+        g.normal_force, g.mu_s, g.mu_k = float(normal_force_n), float(mu_s), float(mu_k)
+        g.axial_stiffness = float(axial_stiffness_n_per_m)
+        g.torsional_stiffness = float(torsional_stiffness_nm_per_rad)
+        g.lateral_stiffness = float(lateral_stiffness_n_per_m)
+        g.driven = bool(driven)
+        return int(self._core.add_grip(g))
+
+    def set_roller_drive(self) -> None:
+        """Robot commands move the driven grip's surface (the wire is otherwise free)."""
+        self._core.set_roller_drive()
+
+    @property
+    def grips(self) -> list[dict[str, float]]:
+        """Per grip after the last committed step: axial force [N] and torque [N m] it exerts on the
+        wire, and the wire's total slip through it [mm] and [rad]."""
+        return [{"force_n": g.force, "torque_nm": g.torque, "slipped_mm": g.slipped * PER_MM,
+                 "slipped_rad": g.slipped_angle, "holding": g.edge >= 0} for g in self._core.grips()]
 
     def set_drive(self, path_mm: np.ndarray, s_base_mm: float, base_nodes: int) -> None:
         """Robot drive: nodes 0..base_nodes-1 and edge 0's twist follow the path, node 0 at arc length s_base_mm."""

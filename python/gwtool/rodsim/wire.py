@@ -1,10 +1,16 @@
-"""The guidewire driven by the robot: a rod laid along the guiding catheter with its tip at the
-ostium, the proximal end advanced/retracted and rotated by the roller drive (prescribed base),
-inside a 2D or 3D lumen united with the catheter interior.
+"""The guidewire driven by the robot, inside a 2D or 3D lumen united with the guiding catheter.
 
-Only the distal part (length_mm, default 200 mm) is simulated; the rest of the wire outside the
-phantom is the prescribed drive. Each command is ramped over `substeps` implicit steps spanning
-`command_duration_s` simulated seconds.
+Default (WireConfig.length_mm None): the whole wire, from its tail behind the robot's rollers through
+the free length, the hemostasis valve and the catheter's 3D path to its tip at the ostium
+(gwtool.rodsim.whole_wire). The rollers grip it by friction and can slip; the rotation stage and
+the roller rubber are the grips' compliance (terms/grips.hpp); the wire stores slack and twist in the
+catheter's bends (its clearance and wall friction). The start state is the one after the episode's
+pull-back: the wire is laid `settle_pull_mm` further in and pulled back, so it lies in tension.
+
+With length_mm set: only the distal length_mm of wire, laid along the catheter back from the ostium
+and driven rigidly at its base (the earlier model, kept for comparison and fast tests).
+
+Each command is ramped over `substeps` implicit steps spanning `command_duration_s` simulated seconds.
 """
 
 from __future__ import annotations
@@ -44,9 +50,15 @@ class Flags:
 class WireConfig:
     """Discretisation and drive settings (paper: 0.4 mm / 33 deg per command at the roller)."""
 
-    length_mm: float = 200.0  # simulated distal length
-    tip_spacing_mm: float = 1.0
-    shaft_spacing_mm: float = 5.0
+    length_mm: float | None = None  # None: the whole wire; a length (or a RodDescription device): the distal model
+    tip_spacing_mm: float = 1.0  # distal model only (the whole wire takes the device's grading)
+    shaft_spacing_mm: float = 5.0  # distal model only
+    # Whole wire (gwtool.rodsim.whole_wire.Layout): the insertion range its discretisation serves (the
+    # env's 500 commands of 0.4 mm), and the start state's pull-back.
+    travel_mm: float = 200.0
+    settle_pull_mm: float = 5.0
+    bend_sagitta_mm: float = 0.15
+    max_edge_mm: float = 50.0
     substeps: int = 1  # 1 measured fewer Newton iterations per command than 2 or 4
     command_duration_s: float = 0.1
     settle_commands: int = 3  # zero commands run at construction to reach equilibrium
@@ -74,6 +86,7 @@ class Wire:
         seed: int = 0,
         config: WireConfig | None = None,
         params: SimParams | None = None,
+        drive: Any = None,
         **overrides: Any,
     ) -> None:
         cfg = _replace(config or WireConfig(), overrides)
@@ -83,8 +96,35 @@ class Wire:
             raise ValueError(f"catheter: expected a Catheter, got {type(catheter).__name__}")
         if not np.isfinite(tip_offset_mm):
             raise ValueError("tip_offset_mm: must be finite")
-        desc = self._description(device, cfg)
-        radius = float(desc.radius_mm.max())
+        # A RodDescription is the simulated part itself: the distal model.
+        self.whole = cfg.length_mm is None and not isinstance(device, RodDescription)
+        self._check_fits(device, lumen, catheter)
+        self.lumen = lumen
+        params = params or self.default_params()
+        if self.whole:
+            self._build_whole(device, lumen, catheter, tip_offset_mm, cfg, params, drive)
+        else:
+            self._build_distal(device, lumen, catheter, tip_offset_mm, cfg, params)
+        self._hist = _History()
+        self.flags = Flags()
+        self.max_wall_force = 0.0
+        self.newton_iterations = 0
+        self.last_result: StepResult | None = None
+        self._edge_len = np.diff(self._arc)
+        if self.whole and cfg.settle_pull_mm > 0:
+            self._run(-float(cfg.settle_pull_mm), 0.0)
+        self._inserted0 = self.sim.inserted_mm  # the start state counts as insertion 0
+        for _ in range(cfg.settle_commands):
+            self._run(0.0, 0.0)
+        self.flags = Flags(sim_error=self.flags.sim_error)
+
+    def _check_fits(self, device: Any, lumen: Any, catheter: Catheter) -> None:
+        if isinstance(device, RodDescription):
+            radius = float(np.max(device.radius_mm))
+        elif hasattr(device, "outer_radius_mm") and hasattr(device, "discretise"):
+            radius = float(device.outer_radius_mm)
+        else:
+            raise ValueError(f"device: expected a Device or RodDescription, got {type(device).__name__}")
         if 0.5 * catheter.inner_diameter_mm <= radius:
             raise ValueError(
                 f"inner_diameter_mm: catheter inner radius {0.5 * catheter.inner_diameter_mm:g} mm does not admit the wire radius {radius:g} mm"
@@ -102,34 +142,73 @@ class Wire:
         elif lumen is not None:
             raise ValueError(f"lumen: expected Lumen2D or TubeTree, got {type(lumen).__name__}")
 
-        # Lay the wire along the catheter, tip at the ostium (+ tip_offset), shaft extended back.
-        L = float(np.sum(np.linalg.norm(np.diff(desc.rest_positions_mm, axis=0), axis=1)))
-        cath = catheter.extended(L - tip_offset_mm + 50.0)
-        self.catheter = cath
-        arc = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(desc.rest_positions_mm, axis=0), axis=1))]
-        s_tip = cath.length_mm + tip_offset_mm
-        pos = cath.points_at(s_tip - (L - arc))
-        desc = copy.copy(desc)
-        desc.positions_mm = pos
-        self.description = desc
-        self.sim = Simulator(desc, params or self.default_params())
-        self.sim.set_lumen(lumen, cath)
+    def _check_inside(self) -> None:
         if self.sim.clearance_mm <= 0.0:
             raise ValueError(
                 f"tip_offset_mm: the wire starts outside the lumen (gap {self.sim.clearance_mm:.3g} mm); "
                 "the catheter tip must lie inside the lumen"
             )
+
+    def _build_distal(self, device: Any, lumen: Any, catheter: Catheter, tip_offset_mm: float, cfg: WireConfig,
+                      params: SimParams) -> None:
+        """Only the distal length_mm, laid along the catheter back from the ostium, base prescribed."""
+        desc = self._description(device, cfg)
+        L = float(np.sum(np.linalg.norm(np.diff(desc.rest_positions_mm, axis=0), axis=1)))
+        cath = catheter.extended(L - tip_offset_mm + 50.0)
+        self.catheter = cath
+        self._arc = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(desc.rest_positions_mm, axis=0), axis=1))]
+        s_tip = cath.length_mm + tip_offset_mm
+        desc = copy.copy(desc)
+        desc.positions_mm = cath.points_at(s_tip - (L - self._arc))
+        self.description = desc
+        self.sim = Simulator(desc, params)
+        self.sim.set_lumen(lumen, cath)
+        self._check_inside()
         self.sim.set_drive(cath.path_mm, s_tip - L, int(cfg.base_nodes))
-        self.lumen = lumen
-        self._hist = _History()
-        self.flags = Flags()
-        self.max_wall_force = 0.0
-        self.newton_iterations = 0
-        self.last_result: StepResult | None = None
-        self._edge_len = np.diff(arc)
-        for _ in range(cfg.settle_commands):
-            self._run(0.0, 0.0)
-        self.flags = Flags(sim_error=self.flags.sim_error)
+        self.drive_line = None
+
+    def _build_whole(self, device: Any, lumen: Any, catheter: Catheter, tip_offset_mm: float, cfg: WireConfig,
+                     params: SimParams, drive: Any) -> None:
+        """The whole wire along the drive line, held by the rollers and the valve (module docstring)."""
+        from gwtool.rodsim import catheter_path as cp
+        from gwtool.rodsim import whole_wire as ww
+
+        if drive is None:
+            from gwtool.rodsim.setup import Setup
+
+            drive = Setup.default().drive
+        self.drive = drive
+        layout = ww.Layout(travel_mm=float(cfg.travel_mm), retract_mm=20.0 + float(cfg.settle_pull_mm),
+                           sagitta_mm=float(cfg.bend_sagitta_mm), max_edge_mm=float(cfg.max_edge_mm))
+        if not (layout.travel_mm > 0 and layout.sagitta_mm > 0 and layout.max_edge_mm > 0 and cfg.settle_pull_mm >= 0):
+            raise ValueError("travel_mm, bend_sagitta_mm, max_edge_mm: must be positive (settle_pull_mm >= 0)")
+        tail = layout.travel_mm + layout.tail_margin_mm
+        line = ww.drive_line(catheter.path_mm, drive.free_length_mm, tail, drive.support_diameter_mm,
+                             catheter.inner_diameter_mm)
+        self.drive_line = line
+        self.catheter = catheter
+        # Laid on the centreline this far beyond the start, then pulled back into tension: the pull
+        # takes the wire from the centreline to the inner walls of the bends, c Theta shorter.
+        clearance = 0.5 * catheter.inner_diameter_mm - device.outer_radius_mm
+        s_lay = line.s_tip + tip_offset_mm + cfg.settle_pull_mm + clearance * cp.total_turning(catheter.path_mm)
+        length = s_lay
+        edges, samples = ww.edge_lengths(line, s_lay, length, device, layout, float(params.sample_spacing_mm))
+        arrays = device.arrays_for_edges(edges)
+        self._arc = np.r_[0.0, np.cumsum(edges)]
+        arrays["positions_mm"] = line.point(s_lay - (length - self._arc))
+        desc = RodDescription(**arrays, sample_spacing_mm=samples)
+        self.description = desc
+        self.sim = Simulator(desc, params)
+        self.sim.set_lumen(lumen, None)
+        self.sim.set_catheter_tubes(line.tube_segments_si(layout.retract_mm + 30.0), catheter.mu_s, catheter.mu_k)
+        self._check_inside()
+        for s_station, grip, driven in ((line.s_rollers, drive.rollers, True), (line.s_valve, drive.valve, False)):
+            if grip is None:
+                continue
+            self.sim.add_grip(line.point(s_station)[0], line.tangent(s_station), grip.normal_force_n, grip.mu_s,
+                              grip.mu_k, grip.axial_stiffness_n_per_m, grip.torsional_stiffness_nm_per_rad,
+                              driven=driven)
+        self.sim.set_roller_drive()
 
     @staticmethod
     def default_params() -> SimParams:
@@ -228,7 +307,13 @@ class Wire:
 
     @property
     def inserted_mm(self) -> float:
-        return self.sim.inserted_mm
+        """Total advance applied at the rollers since the start state [mm]."""
+        return self.sim.inserted_mm - self._inserted0
+
+    @property
+    def roller(self) -> dict[str, float] | None:
+        """The rollers after the last command (whole wire): axial force and torque on the wire, total slip."""
+        return self.sim.grips[0] if self.whole else None
 
     @property
     def roller_deg(self) -> float:

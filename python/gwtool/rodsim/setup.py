@@ -1,0 +1,240 @@
+"""The bench set-up around the wire, one typed config (pydantic, YAML presets in `gwtool/rodsim/setups/`):
+the guiding catheter's path and its wall friction, the robot's drive (roller grip, rotation stage,
+free length to the hemostasis valve), the wire (device preset, tip stiffness, vessel friction) and
+the phantom's channel depth. GuidewireEnv, training, demos and `gwtool navigate` accept a preset
+name, a YAML file or a `Setup`; the calibration (issue 13) fits the fields marked "calibrated".
+
+Units as in gwtool.rodsim: millimetres for lengths, degrees for angles, SI for forces (N) and
+stiffnesses (N/m, N m/rad).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any, Literal, Sequence
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field, model_validator
+
+from gwtool.errors import GwtoolError
+from gwtool.rodsim import catheter_path as cp
+
+SETUPS_DIR = Path(__file__).with_name("setups")
+DEFAULT_SETUP = "bench_jl35"
+MAX_PATH_POINTS = 20_000  # bounds what a setup file can make gwtool allocate
+MAX_PATH_MM = 3000.0
+MIN_RADIUS_MM = 2.0  # the wire (0.89 mm) cannot follow a catheter bent tighter
+
+
+class SetupError(GwtoolError, ValueError):
+    """A set-up that cannot be used (bad YAML, bad field); the message names the file and the field."""
+
+
+class _Model(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class StraightSpec(_Model):
+    """A straight run of the catheter."""
+
+    straight_mm: float = Field(gt=0.0, le=MAX_PATH_MM)
+
+
+class ArcSpec(_Model):
+    """A circular bend of the catheter, walking from its tip towards the hub: radius, turning angle,
+    and the local direction (x, y, z) it turns towards (local frame: tip at the origin along +x, +z up)."""
+
+    radius_mm: float = Field(ge=MIN_RADIUS_MM, le=10_000.0)
+    angle_deg: float = Field(gt=0.0, le=360.0)
+    toward: tuple[float, float, float]
+
+
+class CatheterSpec(_Model):
+    """The guiding catheter: its path (segments from the tip towards the hub, or points from the hub
+    to the tip in the local frame), lumen and wall friction."""
+
+    name: str = "guiding catheter"
+    inner_diameter_mm: float | None = Field(
+        None, gt=0.0, le=10.0, description="lumen; None: the phantom's catheter.inner_diameter_mm")
+    mu_s: float = Field(0.10, ge=0.0, le=2.0, description="wire-catheter static friction (calibrated)")
+    mu_k: float = Field(0.07, ge=0.0, le=2.0, description="wire-catheter kinetic friction (calibrated)")
+    segments: list[StraightSpec | ArcSpec] | None = Field(None, max_length=1000)
+    points_mm: list[tuple[float, float, float]] | None = Field(None, min_length=2, max_length=MAX_PATH_POINTS)
+
+    @model_validator(mode="after")
+    def _check(self) -> "CatheterSpec":
+        if self.mu_k > self.mu_s:
+            raise ValueError(f"mu_k ({self.mu_k}) must not exceed mu_s ({self.mu_s})")
+        if (self.segments is None) == (self.points_mm is None):
+            raise ValueError("give the catheter path as either segments or points_mm")
+        local = self.local_path()
+        if cp.arc_lengths(local)[-1] > MAX_PATH_MM:
+            raise ValueError(f"the catheter path is longer than {MAX_PATH_MM:g} mm")
+        if self.points_mm is not None:
+            seg = np.linalg.norm(np.diff(local, axis=0), axis=1)
+            if np.any(seg < 1e-6):
+                raise ValueError("points_mm: repeated points")
+            kappa = cp.curvature(local)
+            if kappa.max() > 1.0 / MIN_RADIUS_MM:
+                i = int(np.argmax(kappa))
+                raise ValueError(f"points_mm: the path bends tighter than radius {MIN_RADIUS_MM:g} mm at point {i} "
+                                 "(give more, smoother points)")
+        return self
+
+    def local_path(self) -> np.ndarray:
+        """Dense polyline (hub to tip) in the local frame [mm]."""
+        if self.points_mm is not None:
+            return cp.local_from_points(np.asarray(self.points_mm, dtype=float))
+        pieces = [cp.Straight(s.straight_mm) if isinstance(s, StraightSpec) else cp.Arc(s.radius_mm, s.angle_deg, s.toward)
+                  for s in self.segments or []]
+        return cp.build_local(pieces)
+
+
+class GripSetup(_Model):
+    """A friction grip on the wire (terms/grips.hpp): total normal force, Coulomb coefficients and
+    the elastic compliance of its stick regime."""
+
+    normal_force_n: float = Field(ge=0.0, le=100.0)
+    mu_s: float = Field(ge=0.0, le=3.0)
+    mu_k: float = Field(ge=0.0, le=3.0)
+    axial_stiffness_n_per_m: float = Field(gt=0.0, le=1e8)
+    torsional_stiffness_nm_per_rad: float = Field(gt=0.0, le=1e3)
+
+    @model_validator(mode="after")
+    def _check(self) -> "GripSetup":
+        if self.mu_k > self.mu_s:
+            raise ValueError(f"mu_k ({self.mu_k}) must not exceed mu_s ({self.mu_s})")
+        return self
+
+
+class DriveSetup(_Model):
+    """The robot's drive: the roller pair (grip, calibrated), the rotation stage's compliance (the
+    rollers' torsional stiffness), the free length from the rollers to the hemostasis valve at the
+    catheter hub inside the robot's support channel, and the valve's drag."""
+
+    rollers: GripSetup
+    valve: GripSetup | None = None
+    free_length_mm: float = Field(40.0, gt=0.0, le=1000.0)
+    support_diameter_mm: float = Field(2.5, gt=0.0, le=20.0)
+
+
+class WireSetup(_Model):
+    """The wire: a device preset or file, a scale on its distal stiffness and its friction against
+    the vessel (None: the device's own)."""
+
+    device: str = "radifocus_035_angled"
+    tip_stiffness_scale: float = Field(1.0, gt=0.0, le=100.0, description="EI, GJ of the distal segments (calibrated)")
+    vessel_mu_s: float | None = Field(None, ge=0.0, le=2.0, description="wire-vessel static friction (calibrated)")
+    vessel_mu_k: float | None = Field(None, ge=0.0, le=2.0, description="wire-vessel kinetic friction (calibrated)")
+
+    @model_validator(mode="after")
+    def _check(self) -> "WireSetup":
+        if (self.vessel_mu_s is None) != (self.vessel_mu_k is None):
+            raise ValueError("give both vessel_mu_s and vessel_mu_k or neither")
+        if self.vessel_mu_s is not None and self.vessel_mu_k > self.vessel_mu_s:
+            raise ValueError(f"vessel_mu_k ({self.vessel_mu_k}) must not exceed vessel_mu_s ({self.vessel_mu_s})")
+        return self
+
+
+class PhantomSetup(_Model):
+    """Overrides of the phantom's own numbers."""
+
+    depth_mm: float | None = Field(None, gt=0.0, le=50.0, description="2D channel depth (calibrated); None: the phantom's")
+
+
+class Setup(_Model):
+    """Everything around the wire on the bench (see the module docstring)."""
+
+    format: Literal["gwtool-setup"] = "gwtool-setup"
+    version: Literal[1] = 1
+    name: str
+    description: str = ""
+    catheter: CatheterSpec
+    drive: DriveSetup
+    wire: WireSetup = WireSetup()
+    phantom: PhantomSetup = PhantomSetup()
+
+    # ---- loading ---------------------------------------------------------------------------
+    @classmethod
+    def from_yaml(cls, path: str | Path) -> "Setup":
+        """Load and validate a set-up YAML; errors name the file, the line and the field."""
+        from gwtool.yamlio import read_mapping, read_text, validate
+
+        path = Path(path)
+        data = read_mapping(path, what="set-up file")
+        try:
+            return validate(cls, data, path, read_text(path))
+        except GwtoolError as exc:
+            raise SetupError(str(exc).removeprefix(f"{path}: "), path) from None
+
+    @classmethod
+    def preset(cls, name: str) -> "Setup":
+        """A bundled preset by name (see `list_setups()`)."""
+        path = SETUPS_DIR / f"{name}.yaml"
+        if not path.is_file():
+            raise SetupError(f"unknown set-up preset {name!r}; bundled: {', '.join(list_setups())}")
+        return cls.from_yaml(path)
+
+    @classmethod
+    def default(cls) -> "Setup":
+        """The paper's bench: robot, hemostasis valve, a 6 Fr JL 3.5 guide to a PCI trainer."""
+        return cls.preset(DEFAULT_SETUP)
+
+    def replace(self, **changes: Any) -> "Setup":
+        """A validated copy with fields changed; nested fields by dotted name ("drive.rollers.mu_s")."""
+        data = self.model_dump()
+        for key, value in changes.items():
+            node = data
+            *parents, leaf = key.split(".")
+            for p in parents:
+                node = node[p]
+            node[leaf] = value
+        return type(self).model_validate(data)
+
+    # ---- what the simulator needs --------------------------------------------------------------
+    def catheter_path_mm(self, ostium_mm: Sequence[float], direction: Sequence[float],
+                         up: Sequence[float] = (0.0, 0.0, 1.0)) -> np.ndarray:
+        """The catheter's world polyline (hub to tip) with its tip at the ostium pointing along `direction`."""
+        return cp.place(self.catheter.local_path(), ostium_mm, direction, up)
+
+    def device(self) -> Any:
+        """The wire's Device with this set-up's tip stiffness scale and vessel friction applied."""
+        from gwtool.env.backend import load_device
+
+        return apply_wire_setup(load_device(self.wire.device), self.wire)
+
+
+def apply_wire_setup(dev: Any, wire: WireSetup) -> Any:
+    """A Device with the vessel friction replaced and the distal segments (all but the core shaft)
+    stiffened by tip_stiffness_scale: their moduli (so EI, GJ and EA) or their direct EI, GJ."""
+    segments = []
+    for i, seg in enumerate(dev.segments):
+        upd: dict[str, Any] = {}
+        if wire.vessel_mu_s is not None:
+            upd.update(mu_s=wire.vessel_mu_s, mu_k=wire.vessel_mu_k)
+        scale = wire.tip_stiffness_scale
+        if scale != 1.0 and i < len(dev.segments) - 1:
+            if seg.E_GPa is not None:
+                upd.update(E_GPa=seg.E_GPa * scale, jacket_E_GPa=seg.jacket_E_GPa * scale)
+            upd.update({k: getattr(seg, k) * scale for k in ("EI", "GJ") if getattr(seg, k) is not None})
+        segments.append(seg.model_copy(update=upd) if upd else seg)
+    return dev.model_copy(update={"segments": segments})
+
+
+def load_setup(setup: Any) -> Setup:
+    """A Setup: the default (None), a Setup, a bundled preset name or a set-up YAML file."""
+    if setup is None:
+        return Setup.default()
+    if isinstance(setup, Setup):
+        return setup
+    if isinstance(setup, (str, Path)):
+        s = str(setup)
+        if not s.endswith((".yaml", ".yml")) and not Path(s).exists():
+            return Setup.preset(s)
+        return Setup.from_yaml(s)
+    raise SetupError(f"setup: expected a preset name, a YAML file or a Setup, got {type(setup).__name__}")
+
+
+def list_setups() -> list[str]:
+    """Names of the bundled set-up presets."""
+    return sorted(p.stem for p in SETUPS_DIR.glob("*.yaml"))
