@@ -35,9 +35,12 @@ void Drive::attach(const std::vector<Vec3>& path, double s_base, int base_nodes)
   s_.drive.theta_base = s_.q[m_.tdof(0)];
 }
 
-void Drive::attach_rollers() {
+void Drive::attach_rollers(double step_advance, double step_rotation) {
+  check_field(step_advance > 0 && step_rotation > 0, "roller drive: the grip's slip tolerances must be positive");
   base_nodes_ = 0;
   rollers_ = true;
+  roller_step_ = step_advance;
+  roller_step_angle_ = step_rotation;
   s_.drive = DriveState();
 }
 
@@ -81,6 +84,15 @@ StepResult Drive::command(double advance, double rotate, int substeps, double du
 
 bool Drive::subcommand(double advance, double rotate, int substeps, double h, StepResult& res) {
   const DriveState d0 = s_.drive;
+  if (rollers_) {
+    // Steps no longer than the grip's stick range (see attach_rollers), over the same duration.
+    const double need = std::max(std::abs(advance) / roller_step_, std::abs(rotate) / roller_step_angle_);
+    const int more = static_cast<int>(std::min(std::ceil(need - 1e-9), 10000.0));
+    if (more > substeps) {
+      h *= static_cast<double>(substeps) / more;
+      substeps = more;
+    }
+  }
   for (int k = 1; k <= substeps; ++k) {
     const double frac = static_cast<double>(k) / substeps;
     if (rollers_) {

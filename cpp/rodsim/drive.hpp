@@ -26,8 +26,10 @@ class Drive {
 
   // Clamp nodes 0 .. base_nodes-1 and edge 0's twist to the path, node 0 at arc length s_base [m].
   void attach(const std::vector<Vec3>& path, double s_base, int base_nodes);
-  // Drive the surface of the driven grip instead (its advance and rotation start at zero).
-  void attach_rollers();
+  // Drive the surface of the driven grip instead (its advance and rotation start at zero). A step
+  // moves it at most step_advance [m] and step_rotation [rad] (half the grip's slip tolerance: a
+  // larger jump would start Newton with the grip already slipping, past the static peak of its tie).
+  void attach_rollers(double step_advance, double step_rotation);
   void detach() {
     base_nodes_ = 0;
     rollers_ = false;
@@ -51,6 +53,7 @@ class Drive {
   Path path_;
   int base_nodes_ = 0;
   bool rollers_ = false;
+  double roller_step_ = 0.0, roller_step_angle_ = 0.0;
   int bend_vertex_ = -1;  // first vertex with a rest curvature (the angled tip), -1 if none
   VecX guess_;            // the spin predictor's Newton start (allocated once)
 };

@@ -168,10 +168,11 @@ void Simulator::clear_grips() {
 }
 
 void Simulator::set_roller_drive() {
-  bool driven = false;
-  for (int k = 0; k < grips_->count(); ++k) driven = driven || grips_->spec(k).driven;
-  check_field(driven, "roller drive: add a driven grip (the rollers) first");
-  drive_.attach_rollers();
+  int k = 0;
+  while (k < grips_->count() && !grips_->spec(k).driven) ++k;
+  check_field(k < grips_->count(), "roller drive: add a driven grip (the rollers) first");
+  const double eps_a = grips_->slip_tolerance(k), eps_t = grips_->slip_tolerance_angle(k);
+  drive_.attach_rollers(0.5 * eps_a, 0.5 * eps_t);
 }
 
 StepResult Simulator::step(int nsteps) { return stepper_.step(nsteps); }

@@ -1,6 +1,7 @@
 // See grips.hpp.
 #include "grips.hpp"
 
+#include <limits>
 #include <string>
 
 #include "../check.hpp"
@@ -46,6 +47,16 @@ Grips::Tie Grips::tie(int k) const {
   const double F = std::max(g.mu_s * g.normal_force, 1e-300);
   // f1's stick stiffness 2 lambda mu_s / eps equals the grip's stiffness.
   return Tie{2.0 * F / g.axial_stiffness, 2.0 * F * r / g.torsional_stiffness, ctx_.params.friction_ys / r};
+}
+
+double Grips::slip_tolerance(int k) const {
+  const GripSpec& g = specs_[k];
+  return g.mu_s > 0 && g.normal_force > 0 ? tie(k).eps_a : std::numeric_limits<double>::infinity();
+}
+
+double Grips::slip_tolerance_angle(int k) const {
+  const GripSpec& g = specs_[k];
+  return g.mu_s > 0 && g.normal_force > 0 ? tie(k).eps_t : std::numeric_limits<double>::infinity();
 }
 
 double Grips::surface_advance(int k) const {

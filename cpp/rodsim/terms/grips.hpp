@@ -41,6 +41,9 @@ class Grips final : public EnergyTerm {
   void clear(SimState& s);
   int count() const { return static_cast<int>(specs_.size()); }
   const GripSpec& spec(int k) const { return specs_[k]; }
+  // The slip at which grip k's tie reaches its static capacity [m] and [rad] (infinite without friction).
+  double slip_tolerance(int k) const;
+  double slip_tolerance_angle(int k) const;
 
   void begin_solve(const StepInfo& st) override;
   bool add(const VecX& q, Assembly& a, Record* rec) override;
