@@ -121,3 +121,21 @@ def test_zones_from_the_phantom_when_the_file_has_none(tmp_path):
     assert set(counts) == {"all", "proximal", "medial", "distal"}
     assert counts["proximal"] + counts["medial"] + counts["distal"] == counts["all"] == len(path) - 1
     assert min(counts["proximal"], counts["medial"], counts["distal"]) > 3
+
+
+def test_four_forward_runs_and_camera_scale():
+    from gwtool.stats.motion import still_four_forward
+
+    # F F F F F (no visible move until the fifth) R F F F F with moves on the last.
+    disp = np.array([0, 0, 0, 0, 4, 0, 0, 0, 0, 6.0])
+    actions = np.array([0, 0, 0, 0, 0, 2, 0, 0, 0, 0])
+    assert still_four_forward(disp, actions) == (3, 1)  # windows 0-3 (still), 1-4 (moved), 6-9 (moved)
+    # 0.4 mm per forward on a 0.25 mm/px phantom is 1.6 px; a 0.17 mm/px camera sees 2.35 px per command.
+    steps = [1.6] * 8
+    st = motion_stats([traj(steps, [0] * 8)], deadband=4.0)
+    assert st.displacement["all"]["F"].tolist() == [6, 0, 2, 0, 0]  # every third command reports 4.8 px
+    cam = motion_stats([traj(steps, [0] * 8)], deadband=4.0, px_scale=0.25 / 0.17)
+    assert cam.displacement["all"]["F"].tolist() == [4, 0, 4, 0, 0]  # every second reports 4.7 px
+    assert cam.ffff_runs == 5 and cam.ffff_still == 0
+    s = cam.summary()
+    assert s["p_visible_F"] == pytest.approx(0.5) and np.isnan(s["p_visible_R"]) and s["ffff_still"] == 0.0

@@ -143,11 +143,13 @@ def plot(
 
 def motion(
     runs: List[Path] = typer.Argument(..., help="Run folders with trajectories/."),
-    deadband: float = typer.Option(0.0, help="Tracker deadband (px): smaller moves stay invisible."),
+    deadband: float = typer.Option(0.0, help="Tracker deadband (camera px): smaller moves stay invisible."),
+    camera_mm_per_px: Optional[float] = typer.Option(
+        None, "--camera-mm-per-px", help="See the tip through a camera of this resolution (default: the phantom's px)."),
     out: Optional[Path] = typer.Option(None, "-o", "--out", help="Folder for motion CSVs and Figure 6c/d."),
     as_json: bool = typer.Option(False, "--json", help="Print the rows as one JSON object."),
 ) -> None:
-    """Figure 6c/d: visible tip displacement per command (F/B/R) per zone, and commands before moving."""
+    """Figure 6c/d: visible tip displacement per command (F/B/R) per zone, commands before moving, still FFFF runs."""
     from gwtool.fileio import atomic_write_text
     from gwtool.stats.motion import DISPLACEMENT_BINS, WAIT_BINS, motion_by_model
     from gwtool.stats.plots import plot_motion
@@ -157,12 +159,13 @@ def motion(
         from gwtool.fileio import check_output_folder
 
         check_output_folder(out)
-    stats = motion_by_model(load_runs(runs), deadband, progress=not as_json)
+    stats = motion_by_model(load_runs(runs), deadband, progress=not as_json, camera_mm_per_px=camera_mm_per_px)
     rows = [r for m, s in stats.items() for r in s.rows(m)]
     waits = [r for m, s in stats.items() for r in s.wait_rows(m)]
     if as_json:
-        typer.echo(json.dumps({"deadband_px": deadband, "displacement": rows, "commands_before_move": waits,
-                               "censored": {m: s.censored for m, s in stats.items()}}))
+        typer.echo(json.dumps({"deadband_px": deadband, "camera_mm_per_px": camera_mm_per_px, "displacement": rows,
+                               "commands_before_move": waits, "censored": {m: s.censored for m, s in stats.items()},
+                               "summary": {m: s.summary() for m, s in stats.items()}}))
     else:
         _print_table(f"Visible tip displacement per command (deadband {deadband:g} px)",
                      ["Model", "Zone", "Cmd", "n"] + [f"{b} px" for b in DISPLACEMENT_BINS],
@@ -173,6 +176,8 @@ def motion(
                      [[r["model"], r["command"], str(r["moves"])] + [str(r[f"n_{b}"]) for b in WAIT_BINS] for r in waits])
         for model, st in stats.items():
             typer.echo(f"{model}: {st.episodes} trajectories; {st.censored} commands at episode ends never moved the tip")
+            typer.echo(f"{model}: " + " ".join(f"{k}={v:.3f}" for k, v in st.summary().items())
+                       + f" (of {st.ffff_runs} four-forward runs)")
     if out is not None:
         from gwtool.stats.tables import to_csv
 

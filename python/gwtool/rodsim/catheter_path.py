@@ -79,10 +79,10 @@ def local_from_points(points_mm: np.ndarray) -> np.ndarray:
     p = p - p[-1]
     d = p[-1] - p[-2]
     d /= np.linalg.norm(d)
-    return p @ _rotation_onto(d, np.array([1.0, 0.0, 0.0])).T
+    return p @ rotation_onto(d, np.array([1.0, 0.0, 0.0])).T
 
 
-def _rotation_onto(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+def rotation_onto(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """The smallest rotation matrix taking unit vector a onto unit vector b."""
     v = np.cross(a, b)
     c = float(np.dot(a, b))
@@ -116,7 +116,7 @@ def arc_lengths(path_mm: np.ndarray) -> np.ndarray:
 
 
 def curvature(path_mm: np.ndarray) -> np.ndarray:
-    """Curvature [1/mm] at each polyline point: the turning angle there over the mean adjacent length
+    """Curvature [1/mm] at each polyline point: the turning angle there over the shorter adjacent segment
     (0 at the ends), exact for a sampled circular arc."""
     p = np.asarray(path_mm, dtype=float)
     seg = np.diff(p, axis=0)
@@ -125,7 +125,7 @@ def curvature(path_mm: np.ndarray) -> np.ndarray:
     kappa = np.zeros(len(p))
     if len(p) > 2:
         cosang = np.clip(np.sum(t[1:] * t[:-1], axis=1), -1.0, 1.0)
-        kappa[1:-1] = np.arccos(cosang) / (0.5 * (length[1:] + length[:-1]))
+        kappa[1:-1] = np.arccos(cosang) / np.minimum(length[1:], length[:-1])
     return kappa
 
 

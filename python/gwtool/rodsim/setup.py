@@ -11,10 +11,10 @@ stiffnesses (N/m, N m/rad).
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any, Literal, Sequence
+from typing import Annotated, Any, Literal, Sequence
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import BaseModel, ConfigDict, Discriminator, Field, Tag, model_validator
 
 from gwtool.errors import GwtoolError
 from gwtool.rodsim import catheter_path as cp
@@ -49,6 +49,17 @@ class ArcSpec(_Model):
     toward: tuple[float, float, float]
 
 
+def _segment_kind(v: Any) -> str:
+    """A path segment is a straight run if it gives straight_mm, else an arc (errors name that kind)."""
+    if isinstance(v, dict):
+        return "straight" if "straight_mm" in v else "arc"
+    return "straight" if isinstance(v, StraightSpec) else "arc"
+
+
+PathSegment = Annotated[Annotated[StraightSpec, Tag("straight")] | Annotated[ArcSpec, Tag("arc")],
+                        Discriminator(_segment_kind)]
+
+
 class CatheterSpec(_Model):
     """The guiding catheter: its path (segments from the tip towards the hub, or points from the hub
     to the tip in the local frame), lumen and wall friction."""
@@ -58,7 +69,7 @@ class CatheterSpec(_Model):
         None, gt=0.0, le=10.0, description="lumen; None: the phantom's catheter.inner_diameter_mm")
     mu_s: float = Field(0.10, ge=0.0, le=2.0, description="wire-catheter static friction (calibrated)")
     mu_k: float = Field(0.07, ge=0.0, le=2.0, description="wire-catheter kinetic friction (calibrated)")
-    segments: list[StraightSpec | ArcSpec] | None = Field(None, max_length=1000)
+    segments: list[PathSegment] | None = Field(None, max_length=1000)
     points_mm: list[tuple[float, float, float]] | None = Field(None, min_length=2, max_length=MAX_PATH_POINTS)
 
     @model_validator(mode="after")
@@ -161,9 +172,8 @@ class Setup(_Model):
         from gwtool.yamlio import read_mapping, read_text, validate
 
         path = Path(path)
-        data = read_mapping(path, what="set-up file")
         try:
-            return validate(cls, data, path, read_text(path))
+            return validate(cls, read_mapping(path, what="set-up file"), path, read_text(path))
         except GwtoolError as exc:
             raise SetupError(str(exc).removeprefix(f"{path}: "), path) from None
 

@@ -110,9 +110,23 @@ class Wire:
         self.max_wall_force = 0.0
         self.newton_iterations = 0
         self.last_result: StepResult | None = None
-        self._edge_len = np.diff(self._arc)
         if self.whole and cfg.settle_pull_mm > 0:
             self._run(-float(cfg.settle_pull_mm), 0.0)
+            # The pull takes the wire from the centreline towards the bends' inner walls by an amount
+            # its stiffness sets (and the laid wire relaxes): lay it again, shifted by the miss (secant
+            # steps), until the tip starts where asked.
+            tried: list[tuple[float, float]] = []
+            for _ in range(3):
+                miss = self._tip_beyond_ostium() - tip_offset_mm
+                tried.append((self._lay_extra, miss))
+                if abs(miss) < 0.25:
+                    break
+                (x0, m0), (x1, m1) = tried[-2:] if len(tried) > 1 else ((self._lay_extra - 1.0, miss - 1.0), tried[-1])
+                slope = (m1 - m0) / (x1 - x0) if abs(x1 - x0) > 1e-9 and m1 != m0 else 1.0
+                self._build_whole(device, lumen, catheter, tip_offset_mm, cfg, params, drive,
+                                  x1 - m1 / float(np.clip(slope, 0.5, 2.0)))
+                self._run(-float(cfg.settle_pull_mm), 0.0)
+        self._edge_len = np.diff(self._arc)
         self._inserted0 = self.sim.inserted_mm  # the start state counts as insertion 0
         for _ in range(cfg.settle_commands):
             self._run(0.0, 0.0)
@@ -167,8 +181,14 @@ class Wire:
         self.sim.set_drive(cath.path_mm, s_tip - L, int(cfg.base_nodes))
         self.drive_line = None
 
+    def _tip_beyond_ostium(self) -> float:
+        """How far the tip lies beyond the catheter tip, along the catheter's last direction [mm]."""
+        p = self.catheter.path_mm
+        d = (p[-1] - p[-2]) / np.linalg.norm(p[-1] - p[-2])
+        return float((self.tip_position - p[-1]) @ d)
+
     def _build_whole(self, device: Any, lumen: Any, catheter: Catheter, tip_offset_mm: float, cfg: WireConfig,
-                     params: SimParams, drive: Any) -> None:
+                     params: SimParams, drive: Any, lay_extra: float | None = None) -> None:
         """The whole wire along the drive line, held by the rollers and the valve (module docstring)."""
         from gwtool.rodsim import catheter_path as cp
         from gwtool.rodsim import whole_wire as ww
@@ -187,13 +207,20 @@ class Wire:
                              catheter.inner_diameter_mm)
         self.drive_line = line
         self.catheter = catheter
-        # Laid on the centreline this far beyond the start, then pulled back into tension: the pull
-        # takes the wire from the centreline to the inner walls of the bends, c Theta shorter.
-        clearance = 0.5 * catheter.inner_diameter_mm - device.outer_radius_mm
-        s_lay = line.s_tip + tip_offset_mm + cfg.settle_pull_mm + clearance * cp.total_turning(catheter.path_mm)
+        # Laid on the centreline beyond the start by the pull and a guess of what the pull takes up
+        # (half of c Theta: the wire's stiffness keeps it off the inner walls near the bends' ends).
+        if lay_extra is None:
+            clearance = 0.5 * catheter.inner_diameter_mm - device.outer_radius_mm
+            lay_extra = 0.5 * clearance * cp.total_turning(catheter.path_mm)
+        self._lay_extra = float(lay_extra)
+        s_lay = line.s_tip + tip_offset_mm + cfg.settle_pull_mm + self._lay_extra
         length = s_lay
         edges, samples = ww.edge_lengths(line, s_lay, length, device, layout, float(params.sample_spacing_mm))
         arrays = device.arrays_for_edges(edges)
+        # The rest shape turned so its first edge runs along the drive line (the material frames are
+        # carried from the rest shape onto the laid wire, which fails for an exactly reversed edge).
+        turn = cp.rotation_onto(np.array([1.0, 0.0, 0.0]), line.tangent(0.0))
+        arrays["rest_positions_mm"] = arrays["rest_positions_mm"] @ turn.T
         self._arc = np.r_[0.0, np.cumsum(edges)]
         arrays["positions_mm"] = line.point(s_lay - (length - self._arc))
         desc = RodDescription(**arrays, sample_spacing_mm=samples)

@@ -9,7 +9,13 @@ command, from the trajectory's `zone` array or else located on the run's phantom
 zones, and positions without a zone count only there). Commands before moving (Figure 6d): every time the reported tip moves,
 the number of commands issued since its previous move (or the episode start), this one included,
 binned 1, 2, 3, 4, 5, 6-10, >10 and attributed to the type of the command that moved it;
-commands still waiting at an episode's end are counted as `censored`.
+commands still waiting at an episode's end are counted as `censored`. Four-forward runs: every
+window of four consecutive forward commands (overlapping within longer runs); `ffff_still` counts
+those during which the tracker reported no move (the paper's Figure 3: "FFFF ... does not advance").
+
+A camera resolution other than the phantom's (`camera_mm_per_px`, e.g. the paper's robot camera)
+rescales the phantom-pixel trajectories into camera pixels before the tracker sees them, so the
+deadband is in camera pixels.
 """
 
 from __future__ import annotations
@@ -35,6 +41,24 @@ def check_deadband(deadband: float) -> None:
     """A tracker deadband is a finite number of pixels >= 0."""
     if not (deadband >= 0 and math.isfinite(deadband)):  # NaN fails both
         raise GwtoolError(f"deadband must be >= 0 px and finite, got {deadband}")
+
+
+def check_camera(camera_mm_per_px: float | None) -> None:
+    """A camera resolution is None (the phantom's pixels) or a positive finite mm per pixel."""
+    if camera_mm_per_px is not None and not (camera_mm_per_px > 0 and math.isfinite(camera_mm_per_px)):
+        raise GwtoolError(f"camera mm per px must be > 0 and finite, got {camera_mm_per_px}")
+
+
+def still_four_forward(displacement: np.ndarray, actions: np.ndarray) -> tuple[int, int]:
+    """(windows of four consecutive forward commands, those with no visible move in any of them)."""
+    fwd = np.asarray(actions) == 0
+    moved = np.floor(np.asarray(displacement, dtype=float) + 0.5) > 0
+    if len(fwd) < 4:
+        return 0, 0
+    win = np.lib.stride_tricks.sliding_window_view
+    all_f = win(fwd, 4).all(axis=1)
+    none_moved = ~win(moved, 4).any(axis=1)
+    return int(all_f.sum()), int((all_f & none_moved).sum())
 
 
 def visible_displacements(tip_px: np.ndarray, deadband: float = 0.0) -> np.ndarray:
@@ -78,10 +102,17 @@ class MotionStats:
     waits: dict[str, np.ndarray] = field(default_factory=dict)
     censored: int = 0
     episodes: int = 0
+    ffff_runs: int = 0
+    ffff_still: int = 0
 
-    def add(self, traj: Trajectory, zone_of: Callable[[np.ndarray], np.ndarray] | None = None) -> None:
-        """Count one trajectory; `zone_of` maps tip positions to zones when the file has no `zone`."""
-        disp = visible_displacements(traj.tip_px, self.deadband)
+    def add(self, traj: Trajectory, zone_of: Callable[[np.ndarray], np.ndarray] | None = None,
+            px_scale: float = 1.0) -> None:
+        """Count one trajectory; `zone_of` maps tip positions (phantom px) to zones when the file has no
+        `zone`; `px_scale` converts phantom px to the tracker's camera px."""
+        disp = visible_displacements(traj.tip_px * px_scale, self.deadband)
+        runs, still = still_four_forward(disp, traj.actions)
+        self.ffff_runs += runs
+        self.ffff_still += still
         bins = displacement_bin(disp)
         zones = traj.zone if traj.zone is not None else (zone_of(traj.tip_px) if zone_of is not None else None)
         zones = zones[: len(disp)] if zones is not None else None
@@ -121,12 +152,27 @@ class MotionStats:
         return out
 
 
-def motion_stats(trajectories: list[Trajectory], deadband: float = 0.0) -> MotionStats:
-    """Figure 6c/d counts pooled over the given trajectories."""
+    def summary(self) -> dict[str, float]:
+        """The issue-12 figures: shares of visible F and R commands, of R jumps (> 10 px) and of still
+        four-forward runs (NaN where nothing was counted)."""
+        t = self.displacement.get(ALL_ZONES, {})
+
+        def share(c: str, bins: slice) -> float:
+            counts = t.get(c)
+            n = int(counts.sum()) if counts is not None else 0
+            return float(counts[bins].sum()) / n if n else float("nan")
+
+        return {"p_visible_F": share("F", slice(1, None)), "p_visible_R": share("R", slice(1, None)),
+                "p_jump_R": share("R", slice(4, None)),
+                "ffff_still": self.ffff_still / self.ffff_runs if self.ffff_runs else float("nan")}
+
+
+def motion_stats(trajectories: list[Trajectory], deadband: float = 0.0, px_scale: float = 1.0) -> MotionStats:
+    """Figure 6c/d counts pooled over the given trajectories (positions scaled by px_scale first)."""
     check_deadband(deadband)
     stats = MotionStats(deadband=float(deadband))
     for traj in trajectories:
-        stats.add(traj)
+        stats.add(traj, px_scale=px_scale)
     return stats
 
 
@@ -141,11 +187,14 @@ def phantom_zone_locator(phantom: Any) -> Callable[[np.ndarray], np.ndarray] | N
     return lambda points: np.array([locate({"tip_px": p}) or "" for p in np.asarray(points, float)], dtype=str)
 
 
-def motion_by_model(runs: list[Run], deadband: float = 0.0, progress: bool = True) -> dict[str, MotionStats]:
-    """Figure 6c/d counts per model, pooling the trajectory files of its runs (seeds)."""
+def motion_by_model(runs: list[Run], deadband: float = 0.0, progress: bool = True,
+                    camera_mm_per_px: float | None = None) -> dict[str, MotionStats]:
+    """Figure 6c/d counts per model, pooling the trajectory files of its runs (seeds); with
+    camera_mm_per_px the tracker sees the tip through a camera of that resolution."""
     from rich.progress import track
 
     check_deadband(deadband)
+    check_camera(camera_mm_per_px)
     out: dict[str, MotionStats] = {}
     for model, members in group_runs(runs).items():
         jobs = []
@@ -155,8 +204,13 @@ def motion_by_model(runs: list[Run], deadband: float = 0.0, progress: bool = Tru
                 raise GwtoolError("no trajectories/episode_NNNNN.npz files", run.trajectories_dir)
             phantom, _ = run_phantom(run)
             zone_of = phantom_zone_locator(phantom) if phantom is not None else None
-            jobs += [(f, zone_of) for f in files]
+            scale = 1.0
+            if camera_mm_per_px is not None:
+                if phantom is None:
+                    raise GwtoolError("--camera-mm-per-px needs the run's phantom (its mm per px)", run.path)
+                scale = float(phantom.mm_per_px) / camera_mm_per_px
+            jobs += [(f, zone_of, scale) for f in files]
         stats = out[model] = MotionStats(deadband=float(deadband))
-        for f, zone_of in track(jobs, description=f"{model}: trajectories", disable=not progress):
-            stats.add(load_trajectory(f), zone_of)
+        for f, zone_of, scale in track(jobs, description=f"{model}: trajectories", disable=not progress):
+            stats.add(load_trajectory(f), zone_of, scale)
     return out
