@@ -27,8 +27,10 @@ class Drive {
   // Clamp nodes 0 .. base_nodes-1 and edge 0's twist to the path, node 0 at arc length s_base [m].
   void attach(const std::vector<Vec3>& path, double s_base, int base_nodes);
   // Drive the surface of the driven grip instead (its advance and rotation start at zero). A step
-  // moves it at most step_advance [m] and step_rotation [rad] (half the grip's slip tolerance: a
-  // larger jump would start Newton with the grip already slipping, past the static peak of its tie).
+  // moves it at most step_advance [m] and step_rotation [rad], the grip's slip tolerance eps: from a
+  // relaxed tie such a step stays within its stick range, where the tie is convex (friction.hpp); a
+  // larger jump would start Newton with the grip already slipping, past the static peak of its tie,
+  // and a load above mu_k N would then run away.
   void attach_rollers(double step_advance, double step_rotation);
   void detach() {
     base_nodes_ = 0;

@@ -172,7 +172,7 @@ void Simulator::set_roller_drive() {
   while (k < grips_->count() && !grips_->spec(k).driven) ++k;
   check_field(k < grips_->count(), "roller drive: add a driven grip (the rollers) first");
   const double eps_a = grips_->slip_tolerance(k), eps_t = grips_->slip_tolerance_angle(k);
-  drive_.attach_rollers(0.5 * eps_a, 0.5 * eps_t);
+  drive_.attach_rollers(eps_a, eps_t);
 }
 
 StepResult Simulator::step(int nsteps) { return stepper_.step(nsteps); }

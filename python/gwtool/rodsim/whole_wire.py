@@ -143,8 +143,10 @@ def edge_lengths(line: DriveLine, s_tip0: float, length_mm: float, device, layou
     xi_grid = np.arange(0.0, length_mm + GRID_MM, GRID_MM)
     need = np.interp(s0 - xi_grid, grid, h_min)
     need_s = np.interp(s0 - xi_grid, grid, hs_min)
-    # The device's own grading near the tip (fine, then growing to its shaft spacing).
+    # The device's own grading near the tip (fine, then growing to its shaft spacing, where it ends).
     tip = device.edge_lengths_mm(length_mm=min(length_mm, 400.0))[::-1]
+    graded = np.flatnonzero(tip >= device.shaft_spacing_mm - 1e-9)
+    tip = tip[: graded[0] + 1] if graded.size else tip
     tip_xi = np.r_[0.0, np.cumsum(tip)]
     need = np.minimum(need, np.interp(xi_grid, tip_xi[:-1], tip, right=np.inf))
     edges, samples = [], []
