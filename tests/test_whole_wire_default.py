@@ -1,0 +1,80 @@
+"""Every entry point that simulates builds the whole wire (rollers, valve, catheter) by default:
+the environment, the recorder, scripted demonstrations, training, experiment runs and the virtual
+robot (issue 12). A whole wire is held by its grips (the rollers first) and has far more nodes than
+the 200 mm distal model."""
+
+from __future__ import annotations
+
+import functools
+
+import pytest
+
+import gwtool.env.rollout as rollout
+from gwtool.env import GuidewireEnv
+from gwtool.env.env import load_phantom
+
+
+@functools.cache
+def distal_nodes() -> int:
+    distal = GuidewireEnv(phantom="lad2d", wire_config={"length_mm": 200.0}).backend.wire
+    assert not distal.whole and distal.roller is None and len(distal.sim.grips) == 0
+    return distal.n_nodes
+
+
+def assert_whole(wire) -> None:
+    assert wire.whole and wire.roller is not None and wire.drive_line is not None
+    assert len(wire.sim.grips) == 2  # the rollers and the hemostasis valve
+    assert wire.n_nodes > distal_nodes()
+
+
+@pytest.fixture(scope="module")
+def env_wire():
+    return GuidewireEnv(phantom="lad2d").backend.wire
+
+
+def test_env_builds_the_whole_wire(env_wire):
+    assert_whole(env_wire)
+
+
+def test_recorder_session_builds_the_whole_wire(tmp_path):
+    from gwtool.recorder.session import RecordingSession
+
+    session = RecordingSession.for_phantom("lad2d", ["prox-main"], tmp_path / "demos")
+    assert_whole(session.env.backend.wire)
+
+
+def test_scripted_demos_build_the_whole_wire(tmp_path, monkeypatch):
+    from gwtool.demo.script import script_demos
+
+    seen = []
+
+    class Stop(Exception):
+        pass
+
+    def first_episode(env, *args, **kwargs):
+        seen.append(env.backend.wire)
+        raise Stop
+
+    monkeypatch.setattr(rollout, "run_expert_episode", first_episode)
+    with pytest.raises(Stop):
+        script_demos(tmp_path / "demos", phantom="lad2d", targets="prox-main", episodes=1)
+    assert_whole(seen[0])
+
+
+def test_training_and_experiment_runs_build_the_whole_wire():
+    from gwtool.experiment.spec import load_spec
+    from gwtool.experiment.graph import build_plan
+    from gwtool.train.config import validate_config
+    from gwtool.train.envs import make_env
+
+    spec, _ = load_spec("table1")
+    task = build_plan(spec, "/tmp/gwtool-whole-wire-plan").tasks["P2-seed0"]
+    env = make_env(validate_config(task.payload["config"], "P2-seed0"))
+    assert_whole(env.unwrapped.backend.wire)
+
+
+def test_virtual_robot_simulates_the_whole_wire():
+    from gwtool.robot.virtual import VirtualRobot
+
+    robot = VirtualRobot(load_phantom("lad2d"))
+    assert_whole(robot.sim.wire)
