@@ -19,12 +19,16 @@ from __future__ import annotations
 
 import argparse
 import os
+import sys
 import time
 from pathlib import Path
 
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 import numpy as np  # noqa: E402
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from cpu import cpu_info  # noqa: E402
 
 from gwtool.env import GuidewireEnv  # noqa: E402
 from gwtool.env.env import load_phantom  # noqa: E402
@@ -105,6 +109,7 @@ def main() -> None:
             changes[key] = float(value)
         args.setup = load_setup(args.setup).replace(**changes)
     phantom = load_phantom("lad2d")
+    print(f"cpu: {cpu_info().describe()}, one core")
     print(f"lad2d, targets {', '.join(phantom.targets)}; {args.episodes} episodes x <= {args.steps} commands each; "
           f"mix F/B/R {MIX}; camera {args.camera_mm_per_px} mm/px, deadband {args.deadband} px")
     summary = {}

@@ -1,8 +1,11 @@
-"""Robot commands per second on one core: default wire in a branching 2D lumen with contact and friction.
+"""Robot commands per second on one core: the default wire in a branching 2D lumen with contact and friction.
 
-Then the same wire at 50, 100, 200, 400 and 800 nodes (2 mm edges, the extra length inside the
-guiding catheter) and the fitted exponent k of cost ~ n^k. Targets (issue 2): >= 5,000 commands/s
-for the default wire and k <= 1.1. Last line: `commands_per_s=<default> nodes=<n> exponent=<k>`.
+The default is the whole wire (issue 12: rollers, valve and the bench set-up's guiding catheter,
+bench_jl35); beside it the distal 200 mm driven rigidly at its base (the earlier default), then that
+distal model at 50, 100, 200, 400 and 800 nodes (2 mm edges, the extra length inside a straight
+guiding catheter) and the fitted exponent k of cost ~ n^k. Targets: the whole wire >= 1,000
+commands/s with no rolled-back command (issue 12), the distal wire >= 5,000 and k <= 1.1 (issue 2).
+Last line: `commands_per_s=<whole> nodes=<n> failed=<f> distal_commands_per_s=<distal> exponent=<k>`.
 Run with `nice python benchmarks/rodsim_speed.py [--commands N]`.
 """
 
@@ -16,12 +19,16 @@ from pathlib import Path
 
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import numpy as np  # noqa: E402
 from rodsim_branching_lumen import (CATHETER_INNER_DIAMETER_MM, DEPTH_MM, MM_PER_PX, branching_mask,  # noqa: E402
                                     catheter_path_mm)
 
+from cpu import cpu_info  # noqa: E402
+
 from gwtool.rodsim import Catheter, Command, Device, Lumen2D, Wire  # noqa: E402
+from gwtool.rodsim.setup import Setup  # noqa: E402
 
 ACTIONS = (Command(advance_mm=0.4, rotate_deg=0.0), Command(advance_mm=-0.4, rotate_deg=0.0),
            Command(advance_mm=0.0, rotate_deg=33.0))
@@ -71,10 +78,18 @@ def main() -> None:
     cath = Catheter(catheter_path_mm(2000.0), inner_diameter_mm=CATHETER_INNER_DIAMETER_MM)
     commands = command_sequence(args.commands + 20)
 
+    print(f"cpu: {cpu_info().describe()}, one core")
     dev = Device.default()
-    rate, nodes, iters, done, failed = measure(dev, lumen, cath, commands, args.budget)
-    print(f"default wire ({dev.name}): {nodes} nodes, {rate:.1f} commands/s over {done} commands, "
-          f"{iters:.1f} Newton iterations/command, {failed} failed (rolled back)")
+    setup = Setup.default()
+    ostium = np.r_[catheter_path_mm()[-1], 0.0]
+    whole_cath = Catheter(setup.catheter_path_mm(ostium, (1.0, 0.0, 0.0)), CATHETER_INNER_DIAMETER_MM,
+                          mu_s=setup.catheter.mu_s, mu_k=setup.catheter.mu_k)
+    rate, nodes, iters, done, whole_failed = measure(dev, lumen, whole_cath, commands, args.budget, drive=setup.drive)
+    print(f"whole wire, {setup.name} (default, {dev.name}): {nodes} nodes, {rate:.1f} commands/s over {done} commands, "
+          f"{iters:.1f} Newton iterations/command, {whole_failed} failed (rolled back)")
+    d_rate, d_nodes, d_iters, d_done, d_failed = measure(dev, lumen, cath, commands, args.budget, length_mm=200.0)
+    print(f"distal 200 mm driven at its base: {d_nodes} nodes, {d_rate:.1f} commands/s over {d_done} commands, "
+          f"{d_iters:.1f} Newton iterations/command, {d_failed} failed (rolled back)")
 
     sizes, rates = [], []
     spacing = 2.0
@@ -87,8 +102,9 @@ def main() -> None:
         print(f"  {got:4d} nodes (2 mm edges): {r:8.1f} commands/s, {1e3 / r:8.2f} ms/command over {done} commands, "
               f"{it:.1f} Newton it/command, {failed} failed")
     k = float(np.polyfit(np.log(sizes), np.log(1.0 / np.asarray(rates)), 1)[0])
-    print(f"fitted cost ~ n^k over {sizes}: k = {k:.3f}  (targets: >= 5000 commands/s default, k <= 1.1)")
-    print(f"commands_per_s={rate:.0f} nodes={nodes} exponent={k:.3f}")
+    print(f"fitted cost ~ n^k over {sizes}: k = {k:.3f}  (targets: whole >= 1000 commands/s, none failed; "
+          f"distal >= 5000; k <= 1.1)")
+    print(f"commands_per_s={rate:.0f} nodes={nodes} failed={whole_failed} distal_commands_per_s={d_rate:.0f} exponent={k:.3f}")
 
 
 if __name__ == "__main__":
