@@ -31,26 +31,26 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from cpu import cpu_info  # noqa: E402
 
 from gwtool.env import GuidewireEnv  # noqa: E402
-from gwtool.env.env import load_phantom  # noqa: E402
-from gwtool.stats.motion import DISPLACEMENT_BINS, MotionStats, phantom_zone_locator  # noqa: E402
+from gwtool.phantom.cache import load_cached as load_phantom  # noqa: E402
+from gwtool.stats.motion import DISPLACEMENT_BINS, MotionStats  # noqa: E402
 from gwtool.stats.trajectories import COMMANDS, Trajectory  # noqa: E402
 
 MIX = (0.80, 0.05, 0.15)  # forward, backward, rotate
-MODELS = {"distal": {"length_mm": 200.0}, "whole": None}
+MODELS = {"distal": {"length_mm": 200.0}, "whole": {}}
 
 
 def run_model(name: str, phantom, episodes: int, steps: int, seed: int, camera_mm_per_px: float, deadband: float,
               setup: str | None) -> tuple[MotionStats, np.ndarray, int, float, int]:
     """(motion counts, true tip advance per forward [mm], commands, CPU s, failed commands) of one model."""
     stats = MotionStats(deadband=deadband)
-    zone_of = phantom_zone_locator(phantom)
+    zone_of = phantom.zone_of
     scale = float(phantom.mm_per_px) / camera_mm_per_px
     advance: list[float] = []
     commands = failed = 0
     cpu = 0.0
     for ti, target in enumerate(phantom.targets):
         env = GuidewireEnv(phantom=phantom, stage=None, targets=[target], seed=seed, max_steps=steps,
-                           wire_config=MODELS[name], setup=setup, report_wall_time=False)
+                           config={"wire": MODELS[name]}, setup=setup, report_wall_time=False)
         for ep in range(episodes):
             rng = np.random.default_rng([seed, ti, ep])
             env.reset(seed=seed + 1000 * ti + ep)

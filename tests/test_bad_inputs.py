@@ -20,7 +20,7 @@ import pytest
 from badinput import Bad, check_bad_input
 from gwtool.demo.format import DemoEpisode, save_episode
 from gwtool.phantom.bundled import bundled_root
-from gwtool.train.run import EPISODE_COLUMNS
+from gwtool.runs import EPISODE_COLUMNS
 
 LAD = bundled_root() / "lad2d"
 
@@ -158,7 +158,7 @@ def _with_bar(m):
 YML = "p/phantom.yaml"
 TABLE = [
     # phantom.yaml: file names stay inside the folder
-    Bad("mask-parent", ["phantom", "build", "p"], f"{YML}: line 9: invalid field mask: Value error, must be a file "
+    Bad("mask-parent", ["phantom", "build", "p"], f"{YML}: line 9: invalid field mask: must be a file "
         "name inside the phantom folder", phantom(replace("mask: mask.png", "mask: ../victim.png"))),
     Bad("mask-absolute", ["phantom", "build", "p"], f"{YML}: line 9: invalid field mask",
         phantom(replace("mask: mask.png", "mask: {tmp}/victim.png"))),
@@ -187,7 +187,7 @@ TABLE = [
     Bad("too-many-targets", ["phantom", "show", "p"], f"{YML}: line 95: invalid field targets: Dictionary should have "
         "at most 256 items", phantom(replace("targets:\n", "targets:\n" + "".join(
             f"  t{i}: {{position_px: [100, 100]}}\n" for i in range(300))))),
-    Bad("zone-reversed", ["phantom", "build", "p"], f"{YML}: line 91: invalid field zones: Value error, zone proximal",
+    Bad("zone-reversed", ["phantom", "build", "p"], f"{YML}: line 91: invalid field zones: zone proximal",
         phantom(replace("proximal: [0.0, 144.0]", "proximal: [144.0, 0.0]"))),
     Bad("mask-empty-build", ["phantom", "build", "p"], f"{YML}: mask: no lumen pixels", phantom(mask=_empty)),
     Bad("mask-empty-load", ["navigate", "--phantom", "p", "-o", "nav"], "p/mask.png: mask: no lumen pixels",

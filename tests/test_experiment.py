@@ -207,7 +207,7 @@ def test_report_on_known_runs_gives_table2_and_the_wilcoxon_test(tmp_path):
     """Synthetic P1/P2 runs (2 seeds, 600 episodes): milestones, windows and the paired test come out as built."""
     from gwtool.experiment.report import write_report
     from gwtool.experiment.runner import write_manifest
-    from gwtool.train.run import episodes_csv_text
+    from gwtool.runs import episodes_csv_text
 
     spec = write_spec(tmp_path / "known.yaml", {"P1": {"preset": "P2"}, "P2": {"preset": "P2"}}, episodes=600,
                       seeds=(0, 1))

@@ -14,9 +14,10 @@ try:
 except ImportError:
     pytest.skip("rodsim is not built", allow_module_level=True)
 
-from gwtool.env.env import load_phantom  # noqa: E402
+from gwtool.phantom.cache import load_cached  # noqa: E402
 from gwtool.robot.log import read_log  # noqa: E402
 from gwtool.robot.virtual import VirtualRobot  # noqa: E402
+from gwtool.train.config import TaskConfig  # noqa: E402
 from gwtool.train.evaluate import evaluate  # noqa: E402
 from gwtool.train.loop import train  # noqa: E402
 from gwtool.train.presets import compose_config  # noqa: E402
@@ -28,13 +29,13 @@ MAX_STEPS = 20
 
 
 def test_train_and_evaluate_through_the_virtual_robot(tmp_path):
-    phantom = load_phantom("lad2d")
+    phantom = load_cached("lad2d")
     log = tmp_path / "robot_log.csv"
     with VirtualRobot(phantom, seed=0) as robot:
-        env = {"phantom": "lad2d", "stage": "proximal", "seed": 3, "max_steps": MAX_STEPS, "backend": robot.url,
-               "robot": {"log": str(log), "safety": {"max_commands_per_s": 1000}}}
-        cfg = compose_config("P2", {"env_id": "gwtool.env.env:GuidewireEnv", "env": env, "agent": AGENT,
-                                    "trajectory_every": 1}, episodes=3, max_steps=MAX_STEPS, fill_steps=24, seed=3)
+        task = {"phantom": "lad2d", "stage": "proximal", "backend": robot.url}
+        cfg = compose_config("P2", {**task, "robot": {"log": str(log), "safety": {"max_commands_per_s": 1000}},
+                                    "agent": AGENT, "trajectory_every": 1},
+                             episodes=3, max_steps=MAX_STEPS, fill_steps=24, seed=3)
         result = train(cfg, tmp_path / "run", progress=False)
         c = result.counters
         assert c.episode == 3 and c.fill_steps == 24
@@ -48,9 +49,9 @@ def test_train_and_evaluate_through_the_virtual_robot(tmp_path):
         assert c.train_steps == steps and c.updates == steps // 4 and c.updates >= 3
         moves_training = robot.commands
         assert moves_training >= 24 + steps  # fill and episodes, plus the resets' initial motion
-        summary = evaluate(tmp_path / "run" / "model.pt", tmp_path / "eval", episodes=2, seed=1, max_steps=MAX_STEPS,
-                           env_id="gwtool.env.env:GuidewireEnv", env={**env, "robot": {"safety": {"max_commands_per_s": 1000}}},
-                           progress=False)
+        summary = evaluate(tmp_path / "run" / "model.pt", tmp_path / "eval",
+                           TaskConfig(**task, seed=1, max_steps=MAX_STEPS, robot={"safety": {"max_commands_per_s": 1000}}),
+                           episodes=2, progress=False)
         assert summary.episodes == 2 and robot.commands > moves_training
     # Every command of training reached the log with the tip the camera saw.
     robot_log = read_log(log)

@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 
 from gwtool.errors import GwtoolError
-from gwtool.stats.runs import EPISODE_COLUMNS, group_runs, load_episodes, load_run, load_runs
+from gwtool.runs import EPISODE_COLUMNS, load_episodes, load_run, load_runs
+from gwtool.stats import group_runs
 from gwtool.stats.success import first_reaching, moving_success_rate
 from gwtool.stats.summary import mean_sd, ordinal, summarise, to_csv, to_markdown
 
@@ -142,6 +143,7 @@ def test_bare_csv_and_episode_sorting(tmp_path):
     (lambda t: t.replace("\n1,main,", "\n0,main,"), "episode 0 appears more than once"),
     (lambda t: t.splitlines()[0] + "\n", "episodes table has no rows"),
     (lambda t: "", "unreadable episodes table"),
+    (lambda t: t + "9,main,1\n", "unreadable episodes table (row 5 has 3 fields, the header 9)"),
 ])
 def test_bad_tables_name_the_file_and_problem(tmp_path, mutate, message):
     folder = write_run(tmp_path / "r", [1, 1, 1])

@@ -104,12 +104,13 @@ def test_eval_cli_on_guidewire_env(p2_run, tmp_path):
 
 def test_model_of_another_phantom_rejected_on_lad2d(tmp_path):
     from gwtool.agent import AgentConfig, RainbowAgent
+    from gwtool.train.config import TaskConfig
     from gwtool.train.evaluate import evaluate
 
     agent = RainbowAgent(AgentConfig(hidden=32, buffer_size=100), with_replay=False)
     path = agent.save(tmp_path / "m.pt", extra={"phantom": "rca3d", "phantom_hash": "x"})
     with pytest.raises(GwtoolError, match="trained on phantom 'rca3d', not 'lad2d'"):
-        evaluate(path, tmp_path / "ev", phantom="lad2d", stage="proximal", episodes=1, progress=False)
+        evaluate(path, tmp_path / "ev", TaskConfig(phantom="lad2d", stage="proximal"), episodes=1, progress=False)
 
 
 def test_p1_with_scripted_demonstrations(tmp_path):
@@ -117,12 +118,12 @@ def test_p1_with_scripted_demonstrations(tmp_path):
     pre-training on them alone, then the WRA fill and training."""
     from gwtool.demo.format import save_episode
     from gwtool.env import GuidewireEnv
-    from gwtool.env.rollout import run_expert_episode
+    from gwtool.env.expert import run_expert_episode
 
     env = GuidewireEnv(phantom="lad2d", stage="proximal", seed=0)
     n_demo = 0
     for k, target in enumerate(("prox-main", "prox-side")):
-        demo = run_expert_episode(env, target, seed=k).to_demo(env)
+        demo = run_expert_episode(env, target, seed=k).to_demo(env.phantom, "script", "scripted-expert")
         save_episode(tmp_path / "demos" / f"episode_{k + 1:05d}.npz", demo)
         n_demo += demo.steps
     cfg = compose_config("P1", {"agent": {**AGENT, "pretrain_steps": 10}}, demos=str(tmp_path / "demos"),

@@ -9,14 +9,14 @@ import functools
 
 import pytest
 
-import gwtool.env.rollout as rollout
+import gwtool.demo.script as script
 from gwtool.env import GuidewireEnv
-from gwtool.env.env import load_phantom
+from gwtool.phantom.cache import load_cached as load_phantom
 
 
 @functools.cache
 def distal_nodes() -> int:
-    distal = GuidewireEnv(phantom="lad2d", wire_config={"length_mm": 200.0}).backend.wire
+    distal = GuidewireEnv(phantom="lad2d", config={"wire": {"length_mm": 200.0}}).backend.wire
     assert not distal.whole and distal.roller is None and len(distal.sim.grips) == 0
     return distal.n_nodes
 
@@ -44,8 +44,6 @@ def test_recorder_session_builds_the_whole_wire(tmp_path):
 
 
 def test_scripted_demos_build_the_whole_wire(tmp_path, monkeypatch):
-    from gwtool.demo.script import script_demos
-
     seen = []
 
     class Stop(Exception):
@@ -55,22 +53,42 @@ def test_scripted_demos_build_the_whole_wire(tmp_path, monkeypatch):
         seen.append(env.backend.wire)
         raise Stop
 
-    monkeypatch.setattr(rollout, "run_expert_episode", first_episode)
+    monkeypatch.setattr(script, "run_expert_episode", first_episode)
     with pytest.raises(Stop):
-        script_demos(tmp_path / "demos", phantom="lad2d", targets="prox-main", episodes=1)
+        script.script_demos(tmp_path / "demos", phantom="lad2d", targets="prox-main", episodes=1)
     assert_whole(seen[0])
 
 
-def test_training_and_experiment_runs_build_the_whole_wire():
-    from gwtool.experiment.spec import load_spec
+def p2_config() -> dict:
     from gwtool.experiment.graph import build_plan
+    from gwtool.experiment.spec import load_spec
+
+    spec, _ = load_spec("table1")
+    return build_plan(spec, "/tmp/gwtool-whole-wire-plan").tasks["P2-seed0"].payload["config"]
+
+
+def test_training_and_experiment_runs_build_the_whole_wire():
     from gwtool.train.config import validate_config
     from gwtool.train.envs import make_env
 
-    spec, _ = load_spec("table1")
-    task = build_plan(spec, "/tmp/gwtool-whole-wire-plan").tasks["P2-seed0"]
-    env = make_env(validate_config(task.payload["config"], "P2-seed0"))
+    env = make_env(validate_config(p2_config(), "P2-seed0"))
     assert_whole(env.unwrapped.backend.wire)
+    assert env.unwrapped.backend.setup.name == "bench_jl35"
+
+
+def test_a_run_config_names_its_set_up_and_a_bad_one_is_a_clear_error():
+    from gwtool.errors import GwtoolError
+    from gwtool.train.config import validate_config
+    from gwtool.train.envs import make_env
+
+    cfg = p2_config()
+    cfg["env"] = {**cfg.get("env", {}), "setup": "transfemoral_jl35"}
+    env = make_env(validate_config(cfg, "P2-seed0"))
+    assert env.unwrapped.backend.setup.name == "transfemoral_jl35"
+    assert_whole(env.unwrapped.backend.wire)
+    cfg["env"]["setup"] = "no_such_bench"
+    with pytest.raises(GwtoolError, match="setup.*no_such_bench"):
+        validate_config(cfg, "P2-seed0")
 
 
 def test_virtual_robot_simulates_the_whole_wire():

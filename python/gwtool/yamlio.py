@@ -15,7 +15,7 @@ from typing import Any
 import yaml
 from pydantic import BaseModel, ValidationError
 
-from gwtool.errors import GwtoolError
+from gwtool.errors import GwtoolError, validation_message
 
 _Loader = getattr(yaml, "CSafeLoader", yaml.SafeLoader)  # libyaml: phantom.yaml holds ~10^4 numbers
 
@@ -94,13 +94,9 @@ def validate(model: type[BaseModel], data: Any, path: object = None, text: str |
 def validation_error(exc: ValidationError, path: object = None, text: str | None = None) -> GwtoolError:
     """'<file>: line N: invalid field a.b.0: <message> (k errors)' for the first error (the line when `text`
     is given)."""
-    err = exc.errors()[0]
-    loc = list(err["loc"])
-    field = ".".join(str(x) for x in loc) or "(top)"
-    line = line_of(text, loc) if text is not None else None
+    line = line_of(text, list(exc.errors()[0]["loc"])) if text is not None else None
     where = f"line {line}: " if line is not None else ""
-    more = f" ({exc.error_count()} errors)" if exc.error_count() > 1 else ""
-    return GwtoolError(f"{where}invalid field {field}: {err['msg']}{more}", path)
+    return GwtoolError(where + validation_message(exc), path)
 
 
 def line_of(text: str, loc: list) -> int | None:

@@ -28,6 +28,8 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
+from scipy.ndimage import map_coordinates
+from skimage.graph import MCP_Geometric
 
 from gwtool.camera.registration import Registration
 
@@ -170,8 +172,6 @@ class TipTracker:
 
     def track(self, frame: np.ndarray) -> Track:
         """Find the wire and its tip in one camera frame (BGR or grey)."""
-        from skimage.graph import MCP_Geometric
-
         cfg = self.config
         resp = self.response(frame)
         wire = self.segment(resp)
@@ -223,8 +223,6 @@ class TipTracker:
         The visible end of the wire is its tip; the half level is where a blurred edge lies whatever the
         blur, so the estimate does not depend on the segmentation threshold.
         """
-        from scipy.ndimage import map_coordinates
-
         w = max(self.width_px, 1.0)
         coarse = wire_px[-1]
         back = wire_px[np.linalg.norm(wire_px - coarse, axis=1) >= 2.0 * w]

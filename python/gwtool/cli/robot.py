@@ -3,12 +3,17 @@ gwtool.robot and gwtool.camera, for running the virtual robot and checking a lab
 
 from __future__ import annotations
 
+import statistics
+import time
+from collections import Counter
 from pathlib import Path
 from typing import Optional
 
+import numpy as np
 import typer
 
 from gwtool.errors import GwtoolError
+from gwtool.fileio import atomic_write_bytes, atomic_write_text
 
 robot_app = typer.Typer(help="The robot protocol: a virtual robot, and checks of a real one.", no_args_is_help=True)
 camera_app = typer.Typer(help="The camera: register it to a phantom, track the wire's tip.", no_args_is_help=True)
@@ -25,12 +30,10 @@ def sim(
     seconds: Optional[float] = typer.Option(None, help="Stop after this many seconds (default: until Ctrl-C)."),
 ) -> None:
     """Run a virtual robot: the simulated wire behind the robot protocol, with a camera filming the phantom."""
-    import time
-
-    from gwtool.env.env import load_phantom
+    from gwtool.phantom.cache import load_cached
     from gwtool.robot.virtual import VirtualRobot, VirtualRobotConfig
 
-    robot = VirtualRobot(load_phantom(phantom), device=device, seed=seed, host=host, port=port,
+    robot = VirtualRobot(load_cached(phantom), device=device, seed=seed, host=host, port=port,
                          config=VirtualRobotConfig(drop_rate=drop_rate))
     typer.echo(f"virtual robot on {robot.url} (UDP) and robot+tcp://{robot.host}:{robot.port}; camera stream "
                f"gwcam://{robot.host}:{robot.port}; phantom {robot.phantom.id}. Ctrl-C stops.")
@@ -53,8 +56,6 @@ def ping(
     timeout: float = typer.Option(0.5, help="Seconds to wait for each reply before resending."),
 ) -> None:
     """Ask the robot for its status and report round-trip times; exit 2 with a clear line if it stays silent."""
-    import statistics
-
     from gwtool.robot.client import RobotClient
 
     with RobotClient(url, timeout_s=timeout) as client:
@@ -89,8 +90,6 @@ def command(
 @robot_app.command("log")
 def log_cmd(path: Path = typer.Argument(..., help="A robot log CSV (its .json sidecar beside it).")) -> None:
     """Validate a robot log (the calibration input) and summarise it."""
-    from collections import Counter
-
     from gwtool.robot.log import read_log
 
     log = read_log(path)
@@ -134,15 +133,13 @@ def register_cmd(
 ) -> None:
     """Register the camera to the phantom (marked points or ORB features) and write registration.yaml + a check image."""
     import cv2
-    import numpy as np
 
     from gwtool.camera.registration import Registration
     from gwtool.camera.source import open_source
-    from gwtool.env.env import load_phantom
+    from gwtool.phantom.cache import load_cached
     from gwtool.env.render import lumen_edges
-    from gwtool.fileio import atomic_write_bytes
 
-    ph = load_phantom(phantom)
+    ph = load_cached(phantom)
     source = open_source(camera, robot)
     try:
         frame = source.read()
@@ -178,17 +175,15 @@ def track_cmd(
 ) -> None:
     """Track the tip in `frames` frames against a background with the wire retracted (--background, else the first frame)."""
     import cv2
-    import numpy as np
 
     from gwtool.camera.registration import Registration
     from gwtool.camera.source import open_source, read_frame
     from gwtool.camera.tracker import TipTracker
     from gwtool.env.config import EnvConfig
-    from gwtool.env.env import load_phantom
+    from gwtool.phantom.cache import load_cached
     from gwtool.env.render import FocusRenderer
-    from gwtool.fileio import atomic_write_bytes, atomic_write_text
 
-    ph = load_phantom(phantom)
+    ph = load_cached(phantom)
     reg = Registration.load(registration)
     reg.check_phantom(ph, registration)
     tracker = TipTracker(ph, reg)

@@ -9,12 +9,14 @@ every backend, so an agent sees the same state and earns the same rewards in sim
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any, Mapping, Protocol, Sequence
+from pathlib import Path
+from typing import Any, Protocol, Sequence
 
 import numpy as np
 
 from gwtool.env.task import SIM_ERROR
 from gwtool.errors import GwtoolError
+from gwtool.rodsim import Catheter, Device, Lumen2D, TubeTree, Wire, WireConfig
 
 
 @dataclass(frozen=True)
@@ -52,9 +54,8 @@ class SimBackend:
 
     failure = SIM_ERROR
 
-    def __init__(self, phantom, device: Any = None, seed: int | None = None, command_duration_s: float = 0.1,
-                 setup: Any = None, wire_config: Mapping[str, Any] | None = None) -> None:
-        from gwtool.rodsim import Catheter, Lumen2D, TubeTree, Wire
+    def __init__(self, phantom, device: Any = None, seed: int | None = None, wire: WireConfig | None = None,
+                 setup: Any = None) -> None:
         from gwtool.rodsim.setup import apply_wire_setup, load_setup
 
         self.phantom = ph = phantom
@@ -64,7 +65,6 @@ class SimBackend:
         self.setup = st = load_setup(setup)
         # The set-up names the wire; an explicit device wins (its friction and tip scale still apply).
         dev = apply_wire_setup(load_device(device if device is not None else st.wire.device), st.wire)
-        wire_cfg = dict(wire_config or {})
         if self.is_3d:
             tubes = ph.tubes_mm
             lumen = TubeTree(polylines_mm=[t[0] for t in tubes], radii_mm=[t[1] for t in tubes])
@@ -77,7 +77,7 @@ class SimBackend:
             approach = np.hstack([approach, np.zeros((len(approach), 1))])
             up = np.array([0.0, 0.0, 1.0])  # out of the phantom's plane, towards the camera
         inner = float(st.catheter.inner_diameter_mm or ph.catheter_inner_diameter_mm)
-        if wire_cfg.get("length_mm") is None:
+        if wire is None or wire.length_mm is None:
             # The whole wire: the set-up's catheter path, its tip at the ostium along the phantom's approach.
             direction = approach[-1] - approach[-2]
             path_mm = st.catheter_path_mm(approach[-1], direction, up)
@@ -85,8 +85,7 @@ class SimBackend:
             path_mm = approach  # the distal model lies along the phantom's straight approach
         cath = Catheter(path_mm=path_mm, inner_diameter_mm=inner, mu_s=st.catheter.mu_s, mu_k=st.catheter.mu_k)
         try:
-            self.wire = Wire(dev, lumen, cath, tip_offset_mm=0.0, seed=int(seed or 0), command_duration_s=command_duration_s,
-                             drive=st.drive, **wire_cfg)
+            self.wire = Wire(dev, lumen, cath, tip_offset_mm=0.0, seed=int(seed or 0), config=wire, drive=st.drive)
         except (ValueError, TypeError) as exc:
             raise GwtoolError(f"cannot place the wire in this phantom: {exc}", getattr(ph, "id", None)) from None
         self._start = self.wire.snapshot()
@@ -139,10 +138,6 @@ def project_px(points_mm, camera, mm_per_px: float) -> np.ndarray:
 
 def load_device(device):
     """A rodsim Device: the default, a Device instance, a bundled preset name or a device YAML file."""
-    from pathlib import Path
-
-    from gwtool.rodsim import Device
-
     if device is None:
         return Device.default()
     if isinstance(device, str) and not device.endswith((".yaml", ".yml")) and not Path(device).exists():
@@ -153,12 +148,12 @@ def load_device(device):
 
 
 def make_backend(backend: Any, phantom, device: Any, seed: int | None, config, camera: Any = None,
-                 robot: Any = None, setup: Any = None, wire_config: Mapping[str, Any] | None = None) -> Any:
+                 robot: Any = None, setup: Any = None) -> Any:
     """The backend named by GuidewireEnv's `backend` argument: None/"sim", "robot://HOST:PORT", or an object."""
     if backend is None or backend == "sim":
         if camera is not None or robot is not None:
             raise GwtoolError("camera= and robot= apply only to a robot backend (backend='robot://HOST:PORT')")
-        return SimBackend(phantom, device, seed, config.command_duration_s, setup=setup, wire_config=wire_config)
+        return SimBackend(phantom, device, seed, config.wire, setup=setup if setup is not None else config.setup)
     if isinstance(backend, str):
         if backend.startswith(("robot://", "robot+tcp://")):
             from gwtool.robot.backend import RobotBackend

@@ -12,7 +12,6 @@ from __future__ import annotations
 import math
 import time
 from collections import deque
-from pathlib import Path
 from typing import Any, Mapping, Sequence
 
 import gymnasium as gym
@@ -20,39 +19,14 @@ import numpy as np
 from gymnasium import spaces
 
 from gwtool.env.actions import FORWARD, ROTATE, RollerDrive
-from gwtool.env.backend import load_device, make_backend, project_px
+from gwtool.env.backend import make_backend, project_px
 from gwtool.env.config import EnvConfig
+from gwtool.env.expert import ScriptedExpert
 from gwtool.env.render import FocusRenderer, OverviewRenderer
 from gwtool.env.task import MAX_STEPS, SIM_ERROR, TaskSpec, TaskTracker
 from gwtool.errors import GwtoolError
-
-
-_PHANTOMS: dict[tuple, Any] = {}
-
-
-def load_phantom(phantom):
-    """A Phantom from a bundled name, a folder, or an already loaded Phantom.
-
-    Loads are cached per process by folder and file times (loading builds the centreline graph and
-    takes seconds; vector envs and tests build many environments on the same phantom).
-    """
-    if hasattr(phantom, "mask") and hasattr(phantom, "targets"):
-        return phantom
-    from gwtool.phantom import Phantom
-    from gwtool.phantom.bundled import resolve
-
-    folder = resolve(str(phantom) if isinstance(phantom, Path) else phantom)
-    try:
-        stamp = tuple((f.name, f.stat().st_mtime_ns, f.stat().st_size) for f in sorted(Path(folder).iterdir()) if f.is_file())
-    except OSError:
-        stamp = None
-    key = (str(Path(folder).resolve()), stamp)
-    if stamp is None or key not in _PHANTOMS:
-        ph = Phantom.load(str(phantom) if isinstance(phantom, Path) else phantom)
-        if stamp is None:
-            return ph
-        _PHANTOMS[key] = ph
-    return _PHANTOMS[key]
+from gwtool.phantom.cache import load_cached
+from gwtool.rodsim import Command
 
 
 def resolve_targets(ph, stage: str | None, targets: str | Sequence[str] | None) -> list[str]:
@@ -101,7 +75,6 @@ class GuidewireEnv(gym.Env):
         camera: Any = None,
         robot: Any = None,
         setup: Any = None,
-        wire_config: Mapping[str, Any] | None = None,
         **overrides: Any,
     ) -> None:
         self._init_kwargs = dict(
@@ -109,20 +82,19 @@ class GuidewireEnv(gym.Env):
             render_mode=render_mode, max_steps=max_steps, config=config, **overrides,
         )
         # backend: None/"sim" (rodsim) or "robot://HOST:PORT"; camera and robot (RobotConfig) configure a robot.
-        # setup: the bench around the wire (gwtool.rodsim.setup: a preset name, a YAML file or a Setup);
-        # wire_config: WireConfig overrides of the simulated wire ({"length_mm": 200}: the distal model).
+        # setup: the bench around the wire (a Setup, or a preset name or YAML file), overriding config.setup.
         self._init_kwargs.update({k: v for k, v in (("backend", backend), ("camera", camera), ("robot", robot),
-                                                    ("setup", setup), ("wire_config", wire_config)) if v is not None})
+                                                    ("setup", setup)) if v is not None})
         cfg = config if isinstance(config, EnvConfig) else EnvConfig.from_mapping(config)
         if max_steps is not None:
             overrides["max_steps"] = max_steps
         if overrides:
-            cfg = EnvConfig.from_mapping({**cfg.__dict__, **overrides})
+            cfg = cfg.replace(**overrides)
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise GwtoolError(f"unknown render_mode {render_mode!r} (supported: rgb_array)")
         self.config = cfg
         self.render_mode = render_mode
-        self.phantom = ph = load_phantom(phantom)
+        self.phantom = ph = load_cached(phantom)
         # 3D phantoms (a tube tree): the wire moves in 3D and is seen through the phantom's camera.
         self.is_3d = bool(getattr(ph, "is_3d", False))
         self._camera = ph.camera if self.is_3d else None
@@ -130,10 +102,9 @@ class GuidewireEnv(gym.Env):
         self.target_names = resolve_targets(ph, stage, targets)
         self.stage = stage
         self.specs = {n: TaskSpec.from_target(n, ph.targets[n], cfg) for n in self.target_names}
-        if backend not in (None, "sim") and (setup is not None or wire_config is not None):
-            raise GwtoolError("setup= and wire_config= apply only to the simulator backend")
-        self.backend = make_backend(backend, ph, device, seed, cfg, camera=camera, robot=robot, setup=setup,
-                                    wire_config=wire_config)
+        if backend not in (None, "sim") and setup is not None:
+            raise GwtoolError("setup= applies only to the simulator backend")
+        self.backend = make_backend(backend, ph, device, seed, cfg, camera=camera, robot=robot, setup=setup)
         self.drive = RollerDrive(cfg.advance_mm, cfg.rotate_deg, cfg.max_roller_deg, cfg.initial_rotation_sign)
         self.focus = FocusRenderer(ph.mask, cfg)
         self._overview: OverviewRenderer | None = None
@@ -273,7 +244,6 @@ class GuidewireEnv(gym.Env):
             if name not in self.phantom.targets:
                 raise GwtoolError(f"unknown target {name!r} (phantom has: {', '.join(self.phantom.targets)})", self.phantom.id)
             self.specs[name] = TaskSpec.from_target(name, self.phantom.targets[name], self.config)
-        from gwtool.rodsim import Command
 
         self.task.reset(self.specs[name])
         self.drive.reset()
@@ -305,13 +275,12 @@ class GuidewireEnv(gym.Env):
             raise RuntimeError("GuidewireEnv.step() called after the episode ended; call reset()")
         if not (isinstance(action, (int, np.integer)) and 0 <= action < 3) and not self.action_space.contains(action):
             raise ValueError(f"invalid action {action!r}: expected 0 (forward), 1 (backward) or 2 (rotate)")
-        from gwtool.rodsim import Command
 
         t0 = time.perf_counter()
         adv, rot = self.drive.command(int(action))
         ok = self.backend.apply(Command(advance_mm=adv, rotate_deg=rot))
         self._steps += 1
-        step_sim = self.config.command_duration_s
+        step_sim = self.config.wire.command_duration_s
         self._sim_time += step_sim
         terminated = truncated = False
         if not ok:
@@ -368,8 +337,6 @@ class GuidewireEnv(gym.Env):
         if self.wire is None:
             raise GwtoolError("the scripted expert needs the simulator's privileged state; it cannot drive a robot")
         if self._expert is None:
-            from gwtool.env.expert import ScriptedExpert
-
             self._expert = ScriptedExpert(self)
         return self._expert.act()
 

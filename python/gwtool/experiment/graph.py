@@ -15,8 +15,12 @@ from typing import Any
 
 import networkx as nx
 
+from gwtool.demo.script import successful_counts
 from gwtool.errors import GwtoolError
 from gwtool.experiment.spec import ExperimentSpec, NodeSpec
+from gwtool.runs import RunFolder
+from gwtool.train.config import load_config, merge
+from gwtool.train.presets import compose_config
 
 DONE, PARTIAL, NEW = "done", "partial", "new"
 
@@ -68,9 +72,6 @@ def build_plan(spec: ExperimentSpec, out: str | Path, base: Path | None = None, 
     """Resolve the spec into tasks with fully composed run configs (validated now, before anything runs).
 
     `demos`: a folder of recorded demonstrations that replaces every demos node (the paper's human ones)."""
-    from gwtool.train.config import merge
-    from gwtool.train.presets import compose_config
-
     out = Path(out).resolve()
     recorded = Path(demos).resolve() if demos else None
     if recorded is not None:
@@ -169,7 +170,6 @@ def task_progress(task: Task) -> int:
     """Units done: logged episodes of a run, successful demonstrations (capped per target) of a demos node."""
     if task.kind == "train":
         return episodes_done(task.folder)
-    from gwtool.demo.script import successful_counts
 
     counts = successful_counts(task.folder)
     return sum(min(counts.get(t, 0), task.payload["episodes"]) for t in task.payload["targets"])
@@ -180,7 +180,6 @@ def task_state(task: Task) -> str:
     if task.kind == "demos":
         done = task_progress(task)
         return DONE if done >= task.total else PARTIAL if done else NEW
-    from gwtool.train.run import RunFolder
 
     folder = RunFolder(task.folder)
     if folder.model.is_file() and episodes_done(task.folder) >= task.total:
@@ -192,7 +191,6 @@ def check_existing(task: Task) -> None:
     """A task folder that holds a run of another configuration is an error, never silently reused."""
     if task.kind != "train" or not (task.folder / "config.yaml").is_file():
         return
-    from gwtool.train.config import load_config
 
     saved = load_config(task.folder / "config.yaml").to_dict()
     want = task.payload["config"]

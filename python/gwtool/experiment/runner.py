@@ -18,9 +18,11 @@ from pathlib import Path
 from typing import Any, Callable
 
 import yaml
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
+from gwtool.agent import resolve_device
 from gwtool.errors import GwtoolError
-from gwtool.experiment.executors import LocalExecutor, LostWorker, RayExecutor
+from gwtool.experiment.executors import LocalExecutor, LostWorker, RayExecutor, core_shares, usable_cpus
 from gwtool.experiment.graph import DONE, Plan, build_plan, check_existing, last_success_rate, task_progress, task_state
 from gwtool.experiment.spec import ExperimentSpec, load_spec
 from gwtool.experiment.tasks import task_message
@@ -76,8 +78,6 @@ class _PlainDumper(yaml.SafeDumper):
 
 def resolve_local_device(device: str) -> str:
     """auto -> cuda where torch sees one, else cpu; cuda without one: GwtoolError before anything starts."""
-    from gwtool.agent import resolve_device
-
     return resolve_device(device).type
 
 
@@ -100,8 +100,6 @@ class _Display:
 
     def __enter__(self) -> "_Display":
         if self.enabled:
-            from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
-
             self._progress = Progress(TextColumn("{task.description:<14}"), TextColumn("{task.fields[state]:<11}"),
                                       BarColumn(), MofNCompleteColumn(), TextColumn("{task.fields[info]}"),
                                       TimeElapsedColumn())
@@ -141,8 +139,6 @@ def run_experiment(spec: str | Path | ExperimentSpec, out: str | Path, executor:
         device = resolve_local_device(device)  # a clear error for cuda without one, before anything is written
     threads = 1
     if executor == "local":
-        from gwtool.experiment.executors import core_shares, usable_cpus
-
         cpus = usable_cpus()
         threads = len(core_shares(cpus, max(1, workers or len(cpus)))[0])
     plan = build_plan(spec_obj, out, base=base, demos=demos, threads=threads)

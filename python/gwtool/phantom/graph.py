@@ -12,6 +12,13 @@ from dataclasses import dataclass
 
 import networkx as nx
 import numpy as np
+import skan
+from scipy import ndimage as ndi
+from scipy.ndimage import gaussian_filter1d
+from skimage.morphology import skeletonize
+
+from gwtool.phantom.vessels import oriented_polyline
+from gwtool.polyline import resample_even
 
 
 @dataclass
@@ -26,22 +33,12 @@ class GraphParams:
 
 def radius_field(mask: np.ndarray) -> np.ndarray:
     """Inscribed radius (px) at every lumen pixel: Euclidean distance to the wall minus half a pixel."""
-    from scipy import ndimage as ndi
-
     return np.maximum(ndi.distance_transform_edt(mask) - 0.5, 0.0)
 
 
 def _sample(field: np.ndarray, xy: np.ndarray) -> np.ndarray:
     """Field values at points given as (x, y[, z]) (the reverse of the array's index order)."""
-    from scipy import ndimage as ndi
-
     return ndi.map_coordinates(field, xy[:, ::-1].T, order=1, mode="nearest")
-
-
-def oriented_polyline(g: nx.Graph, u, v) -> np.ndarray:
-    """Polyline of edge (u, v) running from u to v."""
-    d = g.edges[u, v]
-    return d["polyline"] if d["start"] == u else d["polyline"][::-1]
 
 
 def _add_edge(g: nx.Graph, u, v, poly: np.ndarray) -> None:
@@ -84,10 +81,6 @@ def _length(poly: np.ndarray) -> float:
 def centreline_graph(mask: np.ndarray, radius: np.ndarray | None = None, params: GraphParams | None = None,
                      protect_xy: np.ndarray | None = None) -> nx.Graph:
     """Undirected centreline graph of `mask`; an end node near `protect_xy` (the entry) is never pruned."""
-    import skan
-    from scipy.ndimage import gaussian_filter1d
-    from skimage.morphology import skeletonize
-
     p = params or GraphParams()
     radius = radius_field(mask) if radius is None else radius
     skel = skeletonize(mask)
@@ -140,7 +133,7 @@ def centreline_graph(mask: np.ndarray, radius: np.ndarray | None = None, params:
             # keep the ends on their nodes, blending the smoothing in over a few px
             wgt = np.clip(np.minimum(np.arange(len(poly)), np.arange(len(poly))[::-1]) / (2 * sig), 0, 1)[:, None]
             poly = poly * (1 - wgt) + sm * wgt
-        poly = resample_polyline(poly, 1.0)
+        poly = resample_even(poly, 1.0)
         radii = _sample(radius, poly)
         if len(radii) > 4 and p.smooth_sigma_px > 0:  # the wall noise is pixel-scale, the lumen varies slowly
             radii = gaussian_filter1d(radii, min(p.smooth_sigma_px, len(radii) / 6), mode="nearest")
@@ -152,17 +145,6 @@ def centreline_graph(mask: np.ndarray, radius: np.ndarray | None = None, params:
     for _, _, d in out.edges(data=True):
         d["start"] = mapping[d["start"]]
     return out
-
-
-def resample_polyline(poly: np.ndarray, step: float) -> np.ndarray:
-    """Points every `step` px along `poly` (both ends kept)."""
-    seg = np.linalg.norm(np.diff(poly, axis=0), axis=1)
-    s = np.concatenate([[0.0], np.cumsum(seg)])
-    if s[-1] <= step:
-        return poly[[0, -1]].astype(float) if len(poly) > 1 else poly.astype(float)
-    n = max(2, int(round(s[-1] / step)) + 1)
-    si = np.linspace(0.0, s[-1], n)
-    return np.column_stack([np.interp(si, s, poly[:, k]) for k in range(poly.shape[1])])
 
 
 def split_at(g: nx.Graph, xy: np.ndarray) -> int:

@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+import hashlib
 import os
 import shutil
 import tempfile
 from pathlib import Path
 
+import cv2
 import networkx as nx
 import numpy as np
 import yaml
@@ -17,7 +19,7 @@ from gwtool.fileio import check_output_folder
 from gwtool.phantom import schema as S
 from gwtool.phantom.checks import check_in_lumen, check_mask, check_phantom
 from gwtool.phantom.image_io import MAX_PIXELS, _header_size
-from gwtool.phantom.targets import Target
+from gwtool.phantom.targets import Target, snap
 from gwtool.phantom.vessels import Vessel
 
 HEADER = ("# gwtool phantom, format version 1 (documented in gwtool/phantom/schema.py).\n"
@@ -77,9 +79,12 @@ def parse_doc(text: str, path: object) -> S.PhantomDoc:
     return yamlio.validate(S.PhantomDoc, data, path, text)
 
 
-def _read_mask(path: Path) -> np.ndarray:
-    import cv2
+def content_hash(yaml_bytes: bytes, mask_bytes: bytes) -> str:
+    """Short content hash of a phantom (phantom.yaml + mask.png)."""
+    return hashlib.sha256(yaml_bytes + b"\0" + mask_bytes).hexdigest()[:16]
 
+
+def _read_mask(path: Path) -> np.ndarray:
     if not path.is_file():
         raise GwtoolError("mask file missing", path)
     size = _header_size(path)  # a small PNG can declare gigapixels: refuse before decoding
@@ -91,10 +96,9 @@ def _read_mask(path: Path) -> np.ndarray:
     return m > 127
 
 
-def phantom_from_doc(doc: S.PhantomDoc, mask: np.ndarray, folder: Path | None):
-    """Rebuild the in-memory Phantom from a complete (derived fields present) document."""
-    from gwtool.phantom.phantom import Phantom
-
+def phantom_from_doc(cls: type, doc: S.PhantomDoc, mask: np.ndarray, folder: Path | None):
+    """The in-memory phantom (of class `cls`, gwtool.phantom.Phantom) from a complete document (derived
+    fields present)."""
     if doc.graph is None or doc.targets is None or doc.catheter.path_px is None or doc.entry_px is None:
         raise GwtoolError("phantom.yaml lacks derived fields (graph/targets/catheter); run `gwtool phantom build`",
                           folder)
@@ -107,8 +111,6 @@ def phantom_from_doc(doc: S.PhantomDoc, mask: np.ndarray, folder: Path | None):
     vessels = [Vessel(v.id, [tuple(x) for x in v.edges], v.parent, v.origin, v.length_px, v.mean_radius_px)
                for v in doc.graph.vessels]
     p = doc.params
-    from gwtool.phantom.targets import snap
-
     targets = {}
     yml = folder / "phantom.yaml" if folder is not None else None
     check_mask(mask, folder / doc.mask if folder is not None else None)
@@ -131,20 +133,18 @@ def phantom_from_doc(doc: S.PhantomDoc, mask: np.ndarray, folder: Path | None):
         missing = [n for n in names if n not in targets]
         if missing:
             raise GwtoolError(f"stage {stage!r} names unknown target(s) {', '.join(missing)}", folder)
-    ph = Phantom(id=doc.name, mask=mask, mm_per_px=doc.mm_per_px, depth_mm=doc.depth_mm,
-                 entry_px=np.array(doc.entry_px, float), entry_direction=np.array(doc.entry_direction or (1, 0), float),
-                 catheter_path_px=np.array(doc.catheter.path_px, float),
-                 catheter_inner_diameter_mm=doc.catheter.inner_diameter_mm, graph=t, vessels=vessels,
-                 zones={k: list(v) for k, v in (doc.zones or {}).items()}, targets=targets, stages=stages,
-                 doc=doc, folder=folder)
+    ph = cls(id=doc.name, mask=mask, mm_per_px=doc.mm_per_px, depth_mm=doc.depth_mm,
+             entry_px=np.array(doc.entry_px, float), entry_direction=np.array(doc.entry_direction or (1, 0), float),
+             catheter_path_px=np.array(doc.catheter.path_px, float),
+             catheter_inner_diameter_mm=doc.catheter.inner_diameter_mm, graph=t, vessels=vessels,
+             zones={k: list(v) for k, v in (doc.zones or {}).items()}, targets=targets, stages=stages,
+             doc=doc, folder=folder)
     check_phantom(ph, yml)
     return ph
 
 
-def read_folder(folder: Path, rebuild: bool):
-    """Load (or rebuild from mask + editable fields) the phantom in `folder`."""
-    from gwtool.phantom.phantom import content_hash
-
+def read_source(folder: Path) -> tuple[S.PhantomDoc, np.ndarray, Path, str]:
+    """phantom.yaml (validated), the lumen mask, the yaml's path and the content hash of a phantom folder."""
     yml = folder / "phantom.yaml"
     if not folder.is_dir():
         raise GwtoolError("no such phantom (not a bundled name nor a folder)", folder)
@@ -155,22 +155,18 @@ def read_folder(folder: Path, rebuild: bool):
     doc = parse_doc(text, yml)
     mask_path = folder / doc.mask
     mask = _read_mask(mask_path)
-    if rebuild:
-        from gwtool.phantom.build import build_phantom
+    return doc, mask, yml, content_hash(text_b, mask_path.read_bytes())
 
-        for t in (doc.targets or {}).values():
-            t.path_px = t.subgoals_px = t.terminals_px = None
-        ph = build_phantom(mask, doc, path=yml)
-        ph.folder = folder
-    else:
-        ph = phantom_from_doc(doc, mask, folder)
-    ph.hash = content_hash(text_b, mask_path.read_bytes())
+
+def read_folder(cls: type, folder: Path):
+    """Load the phantom in `folder` as written (no recomputation), as an instance of `cls`."""
+    doc, mask, _, digest = read_source(folder)
+    ph = phantom_from_doc(cls, doc, mask, folder)
+    ph.hash = digest
     return ph
 
 
 def encode_png(img: np.ndarray) -> bytes:
-    import cv2
-
     ok, buf = cv2.imencode(".png", img)
     if not ok:
         raise GwtoolError("cannot encode PNG")
@@ -179,8 +175,6 @@ def encode_png(img: np.ndarray) -> bytes:
 
 def write_folder(ph, folder: Path, extra_files: dict[str, bytes]) -> Path:
     """Write phantom.yaml + mask.png + extras into a temp folder, then move them into `folder`."""
-    from gwtool.phantom.phantom import content_hash
-
     sync_doc(ph)
     text = dump_yaml(ph.doc).encode("utf-8")
     mask_b = encode_png(ph.mask.astype(np.uint8) * 255)

@@ -16,57 +16,28 @@ containing the entry.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-
+import cv2
 import numpy as np
+from scipy import ndimage as ndi
+from scipy.stats import skew
+from skimage.filters import apply_hysteresis_threshold, threshold_otsu
+from skimage.morphology import remove_small_holes, remove_small_objects
 
 from gwtool.errors import GwtoolError
-from gwtool.phantom.fov import wide_blur
+from gwtool.phantom.fov import field_of_view, wide_blur
+from gwtool.phantom.segment_vesselness import segment_vessels
+from gwtool.phantom.segmentation import Segmentation, SegmentParams, keep_entry_tree
 
 
 WORK_SIDE = 1024  # illumination is smooth: estimate it on at most this many px a side
 
 
-@dataclass
-class SegmentParams:
-    """Segmentation knobs; defaults suit phone/camera photos of acrylic trainers and clean masks."""
-
-    polarity: str = "auto"  # auto | dark (vessels darker than background) | bright
-    method: str = "auto"  # auto | threshold | vesselness (see the module docstring)
-    radius_px: tuple[float, float] | None = None  # expected vessel radii for vesselness (None: from the image size)
-    smooth_sigma_px: float = 1.0
-    background_sigma_frac: float = 1 / 12  # illumination scale as a fraction of the larger side
-    closing_frac: float = 1 / 30  # closing radius for the first background, as a fraction of the larger side
-    hysteresis_low: float = 0.6  # low threshold, as a fraction of the way from background to the edge level
-    min_object_px: int = 30
-    max_hole_frac: float = 0.001  # holes (reflections) up to this fraction of the image are filled
-    min_component_frac: float = 0.02  # other components above this fraction of the kept one are warned about
-
-
-@dataclass
-class Segmentation:
-    """A lumen mask and how it was obtained."""
-
-    mask: np.ndarray  # (H, W) bool
-    polarity: str
-    channel: str
-    warnings: list[str] = field(default_factory=list)
-    notes: list[str] = field(default_factory=list)
-    method: str = "threshold"
-    fov: np.ndarray | None = None  # field of view (H, W) bool where one was found
-
-
 def _otsu(x: np.ndarray) -> float:
-    from skimage.filters import threshold_otsu
-
     return float(threshold_otsu(x))
 
 
 def _polarity(g: np.ndarray, sigma: float) -> str:
     """Vessels are the minority, thin structures: the residual from a large blur is skewed toward them."""
-    import cv2
-    from scipy.stats import skew
-
     d = g - wide_blur(g, sigma)
     return "dark" if skew(d.ravel()) < 0 else "bright"
 
@@ -76,8 +47,6 @@ def _closing_background(g: np.ndarray, frac: float) -> np.ndarray:
 
     Broad dark regions (vignetting, shadows) survive the closing and so stay background.
     """
-    import cv2
-
     h, w = g.shape
     r_full = max(8.0, frac * max(h, w))
     f = max(1, int(r_full // 8))  # work where the closing disc is ~8 px: its cost grows with the disc area
@@ -94,8 +63,6 @@ def _background(g: np.ndarray, sigma: float, closing_frac: float) -> np.ndarray:
     The first vessel estimate comes from a closing (a black top-hat); the background is then
     re-estimated by normalised convolution over the non-vessel pixels, twice.
     """
-    import cv2
-
     bg = np.maximum(_closing_background(g, closing_frac), 1e-3)
     for _ in range(2):
         s = np.clip(1.0 - g / bg, 0.0, 1.0)
@@ -125,9 +92,6 @@ METHODS = ("auto", "threshold", "vesselness")
 def segment_lumen(image: np.ndarray, entry_px: tuple[float, float] | None = None,
                   params: SegmentParams | None = None, path: object = None) -> Segmentation:
     """Binary lumen of the vessel tree containing `entry_px` (or the largest tree) in `image` (float [0,1])."""
-    from gwtool.phantom.fov import field_of_view
-    from gwtool.phantom.segment_vesselness import segment_vessels
-
     p = params or SegmentParams()
     if p.polarity not in ("auto", "dark", "bright"):
         raise GwtoolError(f"polarity must be auto, dark or bright, not {p.polarity!r}", path)
@@ -156,11 +120,6 @@ def segment_lumen(image: np.ndarray, entry_px: tuple[float, float] | None = None
 
 def segment_threshold(image: np.ndarray, entry_px, p: SegmentParams, path: object) -> Segmentation:
     """The threshold pipeline of the module docstring."""
-    import cv2
-    from scipy import ndimage as ndi
-    from skimage.filters import apply_hysteresis_threshold
-    from skimage.morphology import remove_small_holes, remove_small_objects
-
     h, w = image.shape[:2]
     # Illumination, polarity and channel are decided on a working copy of at most WORK_SIDE px.
     f = max(1, int(np.ceil(max(h, w) / WORK_SIDE)))
@@ -202,44 +161,3 @@ def segment_threshold(image: np.ndarray, entry_px, p: SegmentParams, path: objec
     mask = remove_small_holes(mask, max_size=max(64, int(p.max_hole_frac * h * w)))
     mask = cv2.GaussianBlur(mask.astype(np.float32), (0, 0), 1.0) > 0.5
     return keep_entry_tree(mask, entry_px, p, path, polarity=polarity, channel=channel)
-
-
-def _most_vessel_like(mask: np.ndarray, labels: np.ndarray, sizes: np.ndarray) -> int:
-    """Label of the component with the longest centreline, discounted unless it is elongated.
-
-    A vessel tree of length L and width w has L skeleton px for L*w area (L^2/area = L/w >> 10);
-    a blob (shadow, sticker) has about one skeleton px per sqrt(area).
-    """
-    from skimage.morphology import skeletonize
-
-    skel = np.bincount(labels[skeletonize(mask)], minlength=len(sizes) + 1)[1:].astype(float)
-    tubular = np.clip(skel ** 2 / np.maximum(sizes, 1) / 10.0, 0.0, 1.0)
-    return int(np.argmax(skel * tubular)) + 1
-
-
-def keep_entry_tree(mask: np.ndarray, entry_px, p: SegmentParams, path: object,
-                    polarity: str = "bright", channel: str = "mask") -> Segmentation:
-    """Keep the 8-connected component containing the entry (or the largest), warn about other big ones."""
-    from scipy import ndimage as ndi
-
-    labels, n = ndi.label(mask, structure=np.ones((3, 3), bool))
-    if n == 0:
-        raise GwtoolError("no vessel found (empty lumen mask)", path)
-    sizes = np.bincount(labels.ravel())[1:]
-    if entry_px is not None:
-        x, y = int(round(entry_px[0])), int(round(entry_px[1]))
-        if not (0 <= y < mask.shape[0] and 0 <= x < mask.shape[1]):
-            raise GwtoolError(f"entry ({entry_px[0]:g}, {entry_px[1]:g}) is outside the image", path)
-        keep = labels[y, x]
-        if keep == 0:
-            raise GwtoolError(f"entry ({entry_px[0]:g}, {entry_px[1]:g}) is outside the lumen", path)
-    else:
-        keep = _most_vessel_like(mask, labels, sizes)
-    warnings = []
-    others = [i + 1 for i, sz in enumerate(sizes)
-              if i + 1 != keep and sz >= max(p.min_object_px, p.min_component_frac * sizes[keep - 1])]
-    if others:
-        warnings.append(f"{len(others)} other disconnected structure(s) ignored "
-                        f"(largest {int(max(sizes[i - 1] for i in others))} px); kept the tree with the entry "
-                        f"({int(sizes[keep - 1])} px)")
-    return Segmentation(labels == keep, polarity, channel, warnings)

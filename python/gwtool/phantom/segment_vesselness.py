@@ -10,12 +10,22 @@ half maximum, unbiased for blurred walls) -> the tree holding the entry.
 
 from __future__ import annotations
 
+import cv2
 import numpy as np
+from scipy import ndimage as ndi
+from skimage.morphology import remove_small_holes, remove_small_objects
 
 from gwtool.errors import GwtoolError
 from gwtool.phantom.fov import extend_outside, field_of_view, wide_blur
-from gwtool.phantom.vesselness import (SIGMA_PER_RADIUS, VesselnessParams, centrelines, noise_level,
-                                       ridge_responses, scales)
+from gwtool.phantom.segmentation import SegmentParams, keep_entry_tree
+from gwtool.phantom.vesselness import (
+    SIGMA_PER_RADIUS,
+    VesselnessParams,
+    centrelines,
+    noise_level,
+    ridge_responses,
+    scales,
+)
 
 WORK_SIDE = 2048  # larger images are segmented on a copy of this size (vessels are wider than 2 px there)
 PICK_SIDE = 512  # channel and polarity are decided on a copy of at most this size
@@ -45,8 +55,6 @@ def _channels(image: np.ndarray) -> dict[str, np.ndarray]:
 
 
 def _shrink(x: np.ndarray, f: float) -> np.ndarray:
-    import cv2
-
     if f <= 1:
         return x
     h, w = x.shape[:2]
@@ -56,8 +64,6 @@ def _shrink(x: np.ndarray, f: float) -> np.ndarray:
 def pick_channel_and_polarity(channels: dict[str, np.ndarray], fov: np.ndarray | None, p: VesselnessParams,
                               polarity: str) -> tuple[str, str]:
     """The channel and polarity whose vesselness has the highest 99.5 % level (on a small copy)."""
-    import cv2
-
     f = max(1.0, max(next(iter(channels.values())).shape) / PICK_SIDE)
     lo, hi = p.radius_px
     small_p = VesselnessParams(radius_px=(max(1.0, lo / f), max(1.5, hi / f)), scale_ratio=2.0)
@@ -80,9 +86,6 @@ def lumen_from_centrelines(s: np.ndarray, cl: np.ndarray, radius_of_cl: np.ndarr
     Centreline pixels at under half the contrast of the strongest centreline within a few radii are
     dropped first: the ridge running on past a vessel's end, and noise ridges touching a vessel.
     """
-    import cv2
-    from scipy import ndimage as ndi
-
     s1 = cv2.GaussianBlur(s, (0, 0), 0.7)
     reach = int(np.ceil(2.0 * float(radius_of_cl[cl].max(initial=1.0)))) + 1
     strongest = ndi.maximum_filter(np.where(cl, s1, 0.0), size=2 * reach + 1)
@@ -97,12 +100,6 @@ def lumen_from_centrelines(s: np.ndarray, cl: np.ndarray, radius_of_cl: np.ndarr
 
 def segment_vessels(image: np.ndarray, entry_px=None, params=None, path: object = None):
     """Binary lumen of the vessel tree containing `entry_px` (or the most vessel-like tree) in `image`."""
-    import cv2
-    from scipy import ndimage as ndi
-    from skimage.morphology import remove_small_holes, remove_small_objects
-
-    from gwtool.phantom.segment import SegmentParams, keep_entry_tree
-
     sp = params or SegmentParams()
     h, w = image.shape[:2]
     f = max(1.0, max(h, w) / WORK_SIDE)

@@ -15,7 +15,10 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import cv2
 import numpy as np
+from scipy import ndimage as ndi
+from skimage.feature import hessian_matrix
 
 SIGMA_PER_RADIUS = 0.8  # scale of the strongest response to a tube of radius r (box-like profile)
 RESPONSE_PER_CONTRAST = 0.48  # normalised Hessian response of a matched tube per unit contrast
@@ -56,8 +59,6 @@ def scales(p: VesselnessParams) -> np.ndarray:
 
 def _hessian_eig(x: np.ndarray, s: float):
     """Eigenvalues (l1, l2, |l1| <= |l2|) of the normalised Hessian and the unit eigenvector of l2."""
-    from skimage.feature import hessian_matrix
-
     hrr, hrc, hcc = (h * s * s for h in hessian_matrix(x, s, mode="reflect", use_gaussian_derivatives=True))
     root = np.sqrt((hrr - hcc) ** 2 + 4 * hrc ** 2)
     a, b = 0.5 * (hrr + hcc + root), 0.5 * (hrr + hcc - root)
@@ -73,8 +74,6 @@ def _hessian_eig(x: np.ndarray, s: float):
 
 def ridge_responses(n: np.ndarray, p: VesselnessParams) -> dict[str, Ridges]:
     """Max-over-scales vesselness of `n` (relative contrast, 0 = background) for dark and bright vessels."""
-    import cv2
-
     h, w = n.shape
     sig = scales(p)
     out = {pol: Ridges(np.zeros((h, w), np.float32), np.zeros((h, w), np.int16),
@@ -98,16 +97,12 @@ def ridge_responses(n: np.ndarray, p: VesselnessParams) -> dict[str, Ridges]:
 
 def noise_level(n: np.ndarray, where: np.ndarray) -> float:
     """Robust std of the pixel noise of `n` (median absolute deviation from a 3x3 median)."""
-    import cv2
-
     res = n - cv2.medianBlur(n.astype(np.float32), 3)
     return float(1.4826 * np.median(np.abs(res[where]))) if where.any() else 0.0
 
 
 def centrelines(rid: Ridges, p: VesselnessParams, where: np.ndarray, noise: float) -> np.ndarray:
     """Ridge pixels of the response kept by hysteresis (8-connected ridges holding a seed)."""
-    from scipy import ndimage as ndi
-
     h, w = rid.response.shape
     R = rid.response * where
     rr, cc = np.mgrid[0:h, 0:w].astype(np.float32)

@@ -15,6 +15,7 @@ import networkx as nx
 import numpy as np
 
 from gwtool.errors import GwtoolError
+from gwtool.polyline import arc_length
 
 
 @dataclass
@@ -29,12 +30,16 @@ class Vessel:
     mean_radius_px: float
 
 
+def oriented_polyline(g: nx.Graph, u, v) -> np.ndarray:
+    """Polyline of edge (u, v) of the undirected skeleton graph, running from u to v."""
+    d = g.edges[u, v]
+    return d["polyline"] if d["start"] == u else d["polyline"][::-1]
+
+
 def direction_along(poly: np.ndarray, reach: float, from_end: bool = False) -> np.ndarray:
     """Unit direction over the first (or last) `reach` px of a polyline, pointing along it."""
     pts = poly[::-1] if from_end else poly
-    seg = np.linalg.norm(np.diff(pts, axis=0), axis=1)
-    s = np.concatenate([[0.0], np.cumsum(seg)])
-    i = int(min(np.searchsorted(s, reach), len(pts) - 1))
+    i = int(min(np.searchsorted(arc_length(pts), reach), len(pts) - 1))
     d = pts[i] - pts[0]
     if from_end:
         d = -d
@@ -64,8 +69,6 @@ def find_entry(g: nx.Graph, shape: tuple[int, int]) -> int:
 
 def orient_tree(g: nx.Graph, entry: int) -> tuple[nx.DiGraph, list[Vessel], list[str]]:
     """Directed tree from `entry` (polylines oriented away from it), node `dist_px`, vessels; warnings."""
-    from gwtool.phantom.graph import oriented_polyline
-
     warnings = []
     comp = nx.node_connected_component(g, entry)
     sub = g.subgraph(comp)

@@ -6,6 +6,8 @@ from __future__ import annotations
 import io
 from pathlib import Path
 
+import cv2
+import imageio.v3 as iio
 import numpy as np
 
 from gwtool.demo.format import DemoEpisode, load_episode
@@ -39,8 +41,6 @@ def resolve_episode_path(path: str | Path) -> Path:
 
 def annotated_frames(episode: DemoEpisode, scale: int = 4) -> list[np.ndarray]:
     """RGB frames (T+1) of the focus window, nearest-neighbour scaled, with a text banner on top."""
-    import cv2
-
     _check_scale(scale)
     n, h, w = episode.frames.shape
     need = n * (h * scale + _BANNER_PX) * w * scale * 3
@@ -69,8 +69,6 @@ def annotated_frames(episode: DemoEpisode, scale: int = 4) -> list[np.ndarray]:
 
 def render_gif(episode_path: str | Path, out_path: str | Path, scale: int = 4, fps: float = 8.0) -> Path:
     """Write the episode as a looping GIF (atomically; a bad episode file leaves `out_path` untouched)."""
-    import imageio.v3 as iio
-
     if not 0 < fps <= MAX_FPS:  # NaN too
         raise GwtoolError(f"fps must be a number in (0, {MAX_FPS:g}] (got {fps:g})")
     _check_scale(scale)

@@ -28,6 +28,7 @@ from importlib import resources
 from typing import Any
 from urllib.parse import parse_qs, urlsplit
 
+import cv2
 import numpy as np
 
 from gwtool.errors import GwtoolError
@@ -52,8 +53,6 @@ def is_loopback(host: str) -> bool:
 
 def encode_png(image: np.ndarray) -> bytes:
     """PNG bytes of a grey (H, W) or RGB (H, W, 3) uint8 image."""
-    import cv2
-
     img = np.asarray(image, dtype=np.uint8)
     if img.ndim == 3:
         img = cv2.cvtColor(img, cv2.COLOR_RGB2BGR)

@@ -17,7 +17,7 @@ import numpy as np
 
 from gwtool.camera.registration import Registration
 from gwtool.camera.source import open_source
-from gwtool.camera.tracker import TipTracker, Track
+from gwtool.camera.tracker import TipTracker, Track, _mm_per_px
 from gwtool.env.backend import WireView
 from gwtool.errors import GwtoolError
 from gwtool.robot import protocol as P
@@ -59,9 +59,7 @@ class RobotBackend:
         self.tracker = TipTracker(phantom, self.registration, cfg.tracker)
         self.tracker.reset(frame)
         self.guard = SafetyGuard(cfg.safety)
-        from gwtool.train.envs import ZoneLocator
-
-        self.zone_of = ZoneLocator(phantom)
+        self.zone_of = phantom.zone_of
         self._catheter = np.asarray(phantom.catheter_path_px, np.float64).reshape(-1, 2)
         self.log: RobotLogWriter | None = None
         if cfg.log:
@@ -80,8 +78,6 @@ class RobotBackend:
 
     def tracker_mm_per_px(self) -> float:
         """mm per phantom px of the logged coordinates (3D phantoms: the camera's scale at the ostium)."""
-        from gwtool.camera.tracker import _mm_per_px
-
         return _mm_per_px(self.phantom)
 
     # -- the Backend interface -------------------------------------------------------------------------
@@ -164,7 +160,7 @@ class RobotBackend:
     def _log(self, letter: str, tip_px, status: str, phase: str) -> None:
         if self.log is None:
             return
-        zone = self.zone_of({"tip_px": tip_px}) if tip_px is not None else None
+        zone = self.zone_of(tip_px) if tip_px is not None else None
         self.log.row(self._step, letter, tip_px, status, phase, zone or "")
 
     def _make_view(self, track: Track) -> WireView:

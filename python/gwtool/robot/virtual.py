@@ -26,6 +26,7 @@ from gwtool.camera.synthetic import CameraPose, FrameStyle, SyntheticCamera
 from gwtool.env.backend import SimBackend
 from gwtool.robot import protocol as P
 from gwtool.robot.protocol import ErrorCode, Kind, StatusFlag
+from gwtool.rodsim import Command
 
 
 @dataclass
@@ -228,8 +229,6 @@ class VirtualRobot:
         return reply
 
     def _execute(self, msg: P.Request) -> P.Status:
-        from gwtool.rodsim import Command
-
         cfg = self.config
         kind = msg.kind
         if kind == Kind.STATUS:

@@ -1,49 +1,23 @@
-"""The run's agent: AgentConfig from the run config, transfer from a model.pt, model.pt with run metadata."""
+"""The run's agent: built from the run config, transferred from a model.pt, saved as model.pt with run metadata."""
 
 from __future__ import annotations
 
-from dataclasses import fields
 from pathlib import Path
 from typing import Any
 
+from gwtool.agent import RainbowAgent, read_checkpoint
 from gwtool.errors import GwtoolError
-from gwtool.train.config import RunConfig
+from gwtool.train.config import N_ACTIONS, OBS_SHAPE, RunConfig, TaskConfig
 
 MODEL_FORMAT = "gwtool-model"
 
 
-def resolve_agent_config(cfg: RunConfig, source: object | None = None):
-    """AgentConfig = paper defaults < planned beta schedule and run seed < the run's `agent` overrides."""
-    from pydantic import TypeAdapter, ValidationError
-
-    from gwtool.agent import AgentConfig
-
-    from gwtool.train.loop import PLANNED_STEPS_PER_EPISODE
-
-    known = {f.name for f in fields(AgentConfig)}
-    unknown = sorted(set(cfg.agent) - known)
-    if unknown:
-        raise GwtoolError(f"invalid run config: field 'agent.{unknown[0]}': unknown agent setting "
-                          f"(known: {', '.join(sorted(known))})", source)
-    planned = {"seed": cfg.seed, "beta_steps": cfg.fill.steps + PLANNED_STEPS_PER_EPISODE * cfg.episodes}
-    try:
-        return TypeAdapter(AgentConfig).validate_python({**planned, **cfg.agent})
-    except ValidationError as exc:
-        err = exc.errors()[0]
-        loc = ".".join(str(p) for p in err["loc"])
-        raise GwtoolError(f"invalid run config: field 'agent.{loc}': {err['msg']}", source) from None
-
-
 def build_agent(cfg: RunConfig, device: str = "cpu"):
     """A fresh RainbowAgent with replay for the run (observations (4, 84, 84) uint8, 3 actions) on `device`."""
-    from gwtool.agent import RainbowAgent
-
-    from gwtool.train.envs import N_ACTIONS, OBS_SHAPE
-
-    return RainbowAgent(resolve_agent_config(cfg), OBS_SHAPE, N_ACTIONS, with_replay=True, device=device)
+    return RainbowAgent(cfg.agent, OBS_SHAPE, N_ACTIONS, with_replay=True, device=device)
 
 
-def phantom_identity(phantom: Any, cfg: RunConfig) -> tuple[str, str]:
+def phantom_identity(phantom: Any, cfg: TaskConfig) -> tuple[str, str]:
     """(id, content hash) of the run's phantom; for a non-guidewire environment its env id and ''."""
     if phantom is None:
         return (cfg.phantom if cfg.guidewire else cfg.env_id), ""
@@ -65,8 +39,6 @@ def check_phantom(meta: dict[str, Any], phantom_id: str, phantom_hash: str, path
 
 def load_pretrained(agent: Any, path: str | Path, phantom_id: str, phantom_hash: str, reset_head: bool = False) -> dict:
     """Transfer learning: the networks of `path` (same architecture, observation spec, phantom); optionally WI."""
-    from gwtool.agent import read_checkpoint
-
     meta = read_checkpoint(path)["meta"]
     agent.check_compatible(meta, path)
     check_phantom(meta, phantom_id, phantom_hash, path)
@@ -101,10 +73,6 @@ def save_model(agent: Any, path: Path, cfg: RunConfig, phantom_id: str, phantom_
 
 def load_model(path: str | Path, phantom_id: str | None = None, phantom_hash: str = ""):
     """A trained agent (no replay) from model.pt, checked against the observation spec and phantom."""
-    from gwtool.agent import RainbowAgent, read_checkpoint
-
-    from gwtool.train.envs import N_ACTIONS, OBS_SHAPE
-
     meta = read_checkpoint(path)["meta"]
     if phantom_id is not None:
         check_phantom(meta, phantom_id, phantom_hash, path)
