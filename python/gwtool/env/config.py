@@ -70,9 +70,19 @@ class EnvConfig:
     # The simulated wire: discretisation, and wire.command_duration_s, the simulated seconds of one
     # robot command (0.1 s: the real robot ran about 10 commands per second).
     wire: WireConfig = field(default_factory=WireConfig)
+    # The bench around the whole wire (gwtool.rodsim.setup: catheter path, rollers, valve): a preset
+    # name or a set-up YAML file; None is the paper's bench, bench_jl35.
+    setup: str | None = None
 
     def __post_init__(self) -> None:
         problems = []
+        if self.setup is not None:
+            from gwtool.rodsim.setup import SetupError, load_setup
+
+            try:
+                load_setup(self.setup)
+            except SetupError as exc:
+                problems.append(f"setup: {exc}")
         if self.advance_mm <= 0:
             problems.append("advance_mm must be > 0")
         if self.rotate_deg <= 0:

@@ -74,6 +74,7 @@ class GuidewireEnv(gym.Env):
         backend: Any = None,
         camera: Any = None,
         robot: Any = None,
+        setup: Any = None,
         **overrides: Any,
     ) -> None:
         self._init_kwargs = dict(
@@ -81,7 +82,9 @@ class GuidewireEnv(gym.Env):
             render_mode=render_mode, max_steps=max_steps, config=config, **overrides,
         )
         # backend: None/"sim" (rodsim) or "robot://HOST:PORT"; camera and robot (RobotConfig) configure a robot.
-        self._init_kwargs.update({k: v for k, v in (("backend", backend), ("camera", camera), ("robot", robot)) if v is not None})
+        # setup: the bench around the wire (a Setup, or a preset name or YAML file), overriding config.setup.
+        self._init_kwargs.update({k: v for k, v in (("backend", backend), ("camera", camera), ("robot", robot),
+                                                    ("setup", setup)) if v is not None})
         cfg = config if isinstance(config, EnvConfig) else EnvConfig.from_mapping(config)
         if max_steps is not None:
             overrides["max_steps"] = max_steps
@@ -99,7 +102,9 @@ class GuidewireEnv(gym.Env):
         self.target_names = resolve_targets(ph, stage, targets)
         self.stage = stage
         self.specs = {n: TaskSpec.from_target(n, ph.targets[n], cfg) for n in self.target_names}
-        self.backend = make_backend(backend, ph, device, seed, cfg, camera=camera, robot=robot)
+        if backend not in (None, "sim") and setup is not None:
+            raise GwtoolError("setup= applies only to the simulator backend")
+        self.backend = make_backend(backend, ph, device, seed, cfg, camera=camera, robot=robot, setup=setup)
         self.drive = RollerDrive(cfg.advance_mm, cfg.rotate_deg, cfg.max_roller_deg, cfg.initial_rotation_sign)
         self.focus = FocusRenderer(ph.mask, cfg)
         self._overview: OverviewRenderer | None = None
