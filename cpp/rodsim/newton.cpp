@@ -20,7 +20,7 @@ bool debug_enabled() {
 NewtonSolver::NewtonSolver(const SimParams& p, Potential& potential, Assembly& assembly, std::vector<char> angle_dof)
     : p_(p), pot_(potential), a_(assembly), angle_(std::move(angle_dof)) {
   const int n = static_cast<int>(angle_.size());
-  q_ = dq_ = qtrial_ = qexp_ = VecX::Zero(n);
+  q_ = dq_ = qtrial_ = qexp_ = c_ = VecX::Zero(n);
 }
 
 bool NewtonSolver::direction() {
@@ -87,10 +87,14 @@ bool NewtonSolver::solve(const VecX& start, const VecX* guess, const std::vector
     }
     const bool conv = mx < p_.tol_x && mt < p_.tol_theta;
     const double gd = g.dot(dq_);
+    const bool curved = pot_.curve(dq_, c_);
+    if (curved)
+      for (int i : pinned) c_[i] = 0.0;
     double alpha = 1.0, Et = kInf;
     bool accepted = false, derivs = false;
     for (int ls = 0; ls < p_.line_search_max; ++ls) {
       qtrial_ = q_ + alpha * dq_;
+      if (curved) qtrial_ += (alpha * alpha) * c_;
       // The full step is accepted in most iterations: evaluate it with the gradient and Hessian
       // at once. Its frames are transported from q_, which is exactly what the re-evaluation
       // after accept() would compute, so that evaluation is saved.
@@ -114,6 +118,7 @@ bool NewtonSolver::solve(const VecX& start, const VecX* guess, const std::vector
       double best = Et, s = 1.0;
       for (int k = 0; k < p_.expand_steps && 2.0 * s * mx <= p_.max_step; ++k) {
         qexp_ = q_ + (2.0 * s) * dq_;
+        if (curved) qexp_ += (4.0 * s * s) * c_;
         const double Ee = pot_.evaluate(qexp_, a_, false, false);
         if (!(Ee < best)) break;
         best = Ee;
@@ -121,6 +126,7 @@ bool NewtonSolver::solve(const VecX& start, const VecX* guess, const std::vector
       }
       if (s > 1.0) {
         qtrial_ = q_ + s * dq_;
+        if (curved) qtrial_ += (s * s) * c_;
         Et = pot_.evaluate(qtrial_, a_, true, true);
         if (!std::isfinite(Et)) return false;
         alpha = s;

@@ -1,7 +1,8 @@
 // Newton's method on the incremental potential: a direction from the factorised Hessian
 // (regularised by a diagonal shift only when a pivot is not positive), a trust cap on the
-// position update, a backtracking (Armijo) line search, an expansion of full steps along which
-// the energy still falls steeply, and convergence on the size of the update (tol_x, tol_theta).
+// position update, a curvilinear backtracking (Armijo) search q + a dq + a^2 c with the terms'
+// second-order correction c (a node sliding round a curved wall), an expansion of full steps along which the
+// energy still falls steeply, and convergence on the size of the update (tol_x, tol_theta).
 #pragma once
 #include <vector>
 #include "assembly.hpp"
@@ -30,7 +31,7 @@ class NewtonSolver {
   Potential& pot_;
   Assembly& a_;
   std::vector<char> angle_;
-  VecX q_, dq_, qtrial_, qexp_;  // work space (allocated once)
+  VecX q_, dq_, qtrial_, qexp_, c_;  // work space (allocated once)
 };
 
 }  // namespace rodsim

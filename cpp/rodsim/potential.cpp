@@ -38,6 +38,12 @@ void Potential::accept() {
   for (auto& t : terms_) t->accept();
 }
 
+bool Potential::curve(const VecX& dq, VecX& c) {
+  c.setZero();
+  for (auto& t : terms_) t->curve(dq, c);
+  return c.squaredNorm() > 0.0;
+}
+
 void Potential::end_step(const Record& rec, SimState& s) {
   frames_.store(s);
   for (auto& t : terms_) t->end_step(rec, s);

@@ -15,6 +15,10 @@ bool BarrierContact::add(const VecX& q, Assembly& a, Record* rec) {
   const double dhat = ctx_.params.dhat, kappa = ctx_.params.kappa;
   const bool grad = a.wants_gradient(), hess = a.wants_hessian();
   const bool need_derivs = grad || hess || rec;
+  if (hess) {
+    if (active_.capacity() == 0) active_.reserve(ctx_.samples.size() * Environment::kMaxSurfaces);
+    active_.clear();
+  }
   VecX& g = a.gradient();
   SurfacePoint sp[Environment::kMaxSurfaces];
   Eigen::Matrix<double, 7, 7> H7;
@@ -53,6 +57,8 @@ bool BarrierContact::add(const VecX& q, Assembly& a, Record* rec) {
         H7.block<3, 3>(4, 0) = (1.0 - s) * s * Hp;
         H7.block<3, 3>(4, 4) = s * s * Hp;
         a.add_hessian<7>(smp.idx, H7);
+        if (active_.size() < active_.capacity() && sp[c].grad.squaredNorm() > 0.0)
+          active_.push_back(Active{smp.idx[0], smp.idx[4], s, sp[c].grad, sp[c].hess});
       }
       if (rec) {
         rec->normal_force[m.node_a(smp.edge)] -= (1.0 - s) * gp;
@@ -72,6 +78,28 @@ bool BarrierContact::add(const VecX& q, Assembly& a, Record* rec) {
     }
   }
   return true;
+}
+
+void BarrierContact::curve(const VecX& dq, VecX& c) {
+  if (active_.empty()) return;
+  if (weight_.size() != static_cast<size_t>(dq.size())) weight_.assign(dq.size(), 0.0);
+  // Per node, the interpolation-weighted mean of its samples' normal corrections.
+  for (const Active& k : active_) {
+    const Vec3 dp = (1.0 - k.s) * dq.segment<3>(k.a) + k.s * dq.segment<3>(k.b);
+    const Vec3 corr = (-0.5 * dp.dot(k.hess * dp) / k.grad.squaredNorm()) * k.grad;
+    c.segment<3>(k.a) += (1.0 - k.s) * corr;
+    c.segment<3>(k.b) += k.s * corr;
+    weight_[k.a] += 1.0 - k.s;
+    weight_[k.b] += k.s;
+  }
+  for (const Active& k : active_) {
+    for (int i : {k.a, k.b}) {
+      if (weight_[i] > 0.0) {
+        c.segment<3>(i) /= weight_[i];
+        weight_[i] = 0.0;  // each node once
+      }
+    }
+  }
 }
 
 }  // namespace rodsim

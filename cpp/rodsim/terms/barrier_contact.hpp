@@ -11,6 +11,21 @@ class BarrierContact final : public EnergyTerm {
   using EnergyTerm::EnergyTerm;
   unsigned kind() const override { return kContact; }
   bool add(const VecX& q, Assembly& a, Record* rec) override;
+  // A straight step along a curved wall (a node sliding round a tube's cross-section) cuts into
+  // the wall by dp^T Hess(d) dp / 2, which the log barrier turns into tiny Newton steps; the
+  // correction moves each node back along the wall normal by that amount (averaged over its
+  // samples), so the gap keeps its linear prediction.
+  void curve(const VecX& dq, VecX& c) override;
+
+ private:
+  struct Active {
+    int a, b;       // first position dof of the edge's two nodes
+    double s;       // position along the edge
+    Vec3 grad;      // gradient of the gap
+    Mat3 hess;      // its Hessian (the wall's curvature)
+  };
+  std::vector<Active> active_;  // of the last Hessian evaluation (capacity reserved once)
+  std::vector<double> weight_;  // per position dof block, work space of curve()
 };
 
 }  // namespace rodsim

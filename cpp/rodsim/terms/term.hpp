@@ -96,6 +96,11 @@ class EnergyTerm {
   virtual bool prepare(const VecX&) { return true; }
   // The iterate last prepared was accepted by Newton.
   virtual void accept() {}
+  // Second-order correction of a Newton step dq from the iterate of the last Hessian evaluation:
+  // adds to c the O(|dq|^2) displacement that keeps the term's constraint values (a wall gap) at
+  // their linear prediction along a curved constraint (Nocedal & Wright, Numerical Optimization,
+  // 2nd ed., sec. 15.6 and 18.3: the Maratos effect). Steps then follow q + a dq + a^2 c.
+  virtual void curve(const VecX&, VecX&) {}
   // Adds energy (and gradient / Hessian as a asks) at the prepared iterate q; records forces
   // when rec is given. false: q is infeasible (infinite energy).
   virtual bool add(const VecX& q, Assembly& a, Record* rec) = 0;
