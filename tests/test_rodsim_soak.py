@@ -1,7 +1,8 @@
-"""Soak: random robot commands for the default wire in a branching 2D lumen stay inside, finite and flat in memory.
+"""Soak: random robot commands for the default device in a branching 2D lumen stay inside, finite and flat in memory.
 
-20,000 commands in CI (about 50 s with the checks on the shared 2-core dev machine), 100,000 with
-GWTOOL_FULL=1; GWTOOL_SOAK_SECONDS optionally stops the run early by wall time (the count reached
+Two models of the same device: the distal 200 mm driven at its base (20,000 commands in CI, about 50 s
+with the checks on the shared 2-core dev machine, 100,000 with GWTOOL_FULL=1) and the whole wire from
+the rollers (the default; 2,000 in CI, about 95 s, 20,000 with GWTOOL_FULL=1); GWTOOL_SOAK_SECONDS optionally stops the run early by wall time (the count reached
 is printed and at least MIN_COMMANDS must run). Every command the node positions are checked
 against an independent SDF (scipy distance transform of the mask + exact catheter tube): no node
 may leave the free space by more than 10 % of the wire radius.
@@ -22,9 +23,8 @@ from rodsim_branching_lumen import (CATHETER_INNER_DIAMETER_MM, DEPTH_MM, MM_PER
 from gwtool.rodsim import Catheter, Command, Device, Lumen2D, Wire
 
 FULL = os.environ.get("GWTOOL_FULL") == "1"
-N_COMMANDS = int(os.environ.get("GWTOOL_SOAK_COMMANDS", 100_000 if FULL else 20_000))
+COMMANDS = {"distal": 100_000 if FULL else 20_000, "whole": 20_000 if FULL else 2_000}
 TIME_BUDGET_S = float(os.environ.get("GWTOOL_SOAK_SECONDS", "inf"))
-MIN_COMMANDS = N_COMMANDS if TIME_BUDGET_S == float("inf") else 300
 MAX_INSERTED_MM = 60.0
 
 
@@ -45,12 +45,16 @@ def random_commands(rng: np.random.Generator, inserted_mm: float) -> Command:
 
 
 @pytest.mark.slow
-def test_soak_random_commands_branching_lumen():
+@pytest.mark.parametrize("model", ["distal", "whole"])
+def test_soak_random_commands_branching_lumen(model):
+    N_COMMANDS = int(os.environ.get("GWTOOL_SOAK_COMMANDS", COMMANDS[model]))
+    MIN_COMMANDS = N_COMMANDS if TIME_BUDGET_S == float("inf") else 300
     mask = branching_mask()
     cath_path = catheter_path_mm()
     dev = Device.default()
     wire = Wire(dev, Lumen2D(mask, MM_PER_PX, DEPTH_MM),
-                Catheter(cath_path, inner_diameter_mm=CATHETER_INNER_DIAMETER_MM), tip_offset_mm=0.0, seed=0)
+                Catheter(cath_path, inner_diameter_mm=CATHETER_INNER_DIAMETER_MM), tip_offset_mm=0.0, seed=0,
+                length_mm=200.0 if model == "distal" else None)
     sdf = FreeSpaceSDF(mask, MM_PER_PX, DEPTH_MM, cath_path, 0.5 * CATHETER_INNER_DIAMETER_MM)
     radius = dev.outer_radius_mm
     limit = 0.1 * radius
@@ -68,6 +72,10 @@ def test_soak_random_commands_branching_lumen():
         wire.step(random_commands(rng, wire.inserted_mm))
         x = wire.positions
         assert np.all(np.isfinite(x)), f"non-finite positions after command {k}"
+        if model == "whole":
+            # The whole wire's catheter is the set-up's 3D path (out of the image plane before the
+            # ostium) and its shaft runs back to the rollers: check the part beyond the catheter's tip.
+            x = x[int(np.argmin(np.linalg.norm(x - wire.catheter.path_mm[-1], axis=1))) + 1:]
         excess = float((radius - sdf(x)).max())
         if excess > worst:
             worst, worst_at = excess, k

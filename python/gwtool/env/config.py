@@ -15,6 +15,7 @@ from pydantic import TypeAdapter, ValidationError
 
 from gwtool.errors import GwtoolError, validation_message
 from gwtool.rodsim import WireConfig
+from gwtool.rodsim.setup import SetupError, load_setup
 
 # Settings older gwtool versions kept at the env level (run folders' config.yaml still hold them there).
 _MOVED_TO_WIRE = ("command_duration_s",)
@@ -77,8 +78,6 @@ class EnvConfig:
     def __post_init__(self) -> None:
         problems = []
         if self.setup is not None:
-            from gwtool.rodsim.setup import SetupError, load_setup
-
             try:
                 load_setup(self.setup)
             except SetupError as exc:
