@@ -1,10 +1,11 @@
 """Soak: random robot commands for the default device in a branching 2D lumen stay inside, finite and flat in memory.
 
-Two models of the same device: the distal 200 mm driven at its base (20,000 commands in CI, about 50 s
-with the checks on the shared 2-core dev machine, 100,000 with GWTOOL_FULL=1) and the whole wire from
-the rollers (the default; 2,000 in CI, about 95 s, 20,000 with GWTOOL_FULL=1); GWTOOL_SOAK_SECONDS optionally stops the run early by wall time (the count reached
-is printed and at least MIN_COMMANDS must run). Every command the node positions are checked
-against an independent SDF (scipy distance transform of the mask + exact catheter tube): no node
+Two models of the same device: the distal 200 mm driven at its base (20,000 commands in CI, about
+50 s with the checks on the shared 2-core dev machine, 100,000 with GWTOOL_FULL=1) and the whole wire
+from the rollers (the default; 2,000 in CI, about 95 s, 20,000 with GWTOOL_FULL=1).
+GWTOOL_SOAK_SECONDS optionally stops the run early by wall time (the count reached is printed and at
+least 300 must run). Every command the node positions are checked against an independent SDF (scipy
+distance transform of the mask + exact catheter tube): no node
 may leave the free space by more than 10 % of the wire radius.
 """
 
