@@ -139,7 +139,8 @@ def motion(
     camera_mm_per_px: Optional[float] = typer.Option(
         None, "--camera-mm-per-px", help="See the tip through a camera of this resolution (default: the phantom's px)."),
     out: Optional[Path] = typer.Option(None, "-o", "--out", help="Folder for motion CSVs and Figure 6c/d."),
-    as_json: bool = typer.Option(False, "--json", help="Print the rows as one JSON object."),
+    as_json: bool = typer.Option(False, "--json", help="Print one JSON object (the motion-statistics file "
+                                 "`gwtool calibrate` reads; docs/calibration.md)."),
 ) -> None:
     """Figure 6c/d: visible tip displacement per command (F/B/R) per zone, commands before moving, still FFFF runs."""
     from gwtool.stats.motion import DISPLACEMENT_BINS, WAIT_BINS, motion_by_model
@@ -152,9 +153,9 @@ def motion(
     rows = [r for m, s in stats.items() for r in s.rows(m)]
     waits = [r for m, s in stats.items() for r in s.wait_rows(m)]
     if as_json:
-        typer.echo(json.dumps({"deadband_px": deadband, "camera_mm_per_px": camera_mm_per_px, "displacement": rows,
-                               "commands_before_move": waits, "censored": {m: s.censored for m, s in stats.items()},
-                               "summary": {m: s.summary() for m, s in stats.items()}}))
+        from gwtool.stats.motion_file import to_json
+
+        typer.echo(json.dumps(to_json(stats, deadband, camera_mm_per_px)))
     else:
         _print_table(f"Visible tip displacement per command (deadband {deadband:g} px)",
                      ["Model", "Zone", "Cmd", "n"] + [f"{b} px" for b in DISPLACEMENT_BINS],

@@ -97,15 +97,22 @@ def commands_before_move(displacement: np.ndarray, actions: np.ndarray) -> tuple
 
 @dataclass
 class MotionStats:
-    """Counts for one model: displacement[zone][command] -> counts per bin; waits[command] -> counts."""
+    """Counts for one model: displacement[zone][command] -> counts per bin; waits[command] -> counts;
+    mm_per_px the scale of the counted (tracker) pixels (None: unknown); steps the commands counted."""
 
     deadband: float
+    mm_per_px: float | None = None
     displacement: dict[str, dict[str, np.ndarray]] = field(default_factory=dict)
     waits: dict[str, np.ndarray] = field(default_factory=dict)
     censored: int = 0
     episodes: int = 0
     ffff_runs: int = 0
     ffff_still: int = 0
+    steps: int = 0
+
+    @property
+    def steps_per_episode(self) -> float | None:
+        return self.steps / self.episodes if self.episodes else None
 
     def add(self, traj: Trajectory, zone_of: Callable[[np.ndarray], np.ndarray] | None = None,
             px_scale: float = 1.0) -> None:
@@ -131,6 +138,7 @@ class MotionStats:
             self.waits[COMMANDS[a]][np.searchsorted(_WAIT_EDGES, k, side="right")] += 1
         self.censored += censored
         self.episodes += 1
+        self.steps += len(disp)
 
     def rows(self, model: str) -> list[dict]:
         """Flat rows (model, zone, command, n, count and fraction per bin) for tables and CSV."""
@@ -186,7 +194,7 @@ def motion_by_model(runs: list[Run], deadband: float = 0.0, progress: bool = Tru
     check_camera(camera_mm_per_px)
     out: dict[str, MotionStats] = {}
     for model, members in group_runs(runs).items():
-        jobs = []
+        jobs, scales = [], set()
         for run in members:
             files = list_trajectories(run.trajectories_dir)
             if not files:
@@ -198,8 +206,11 @@ def motion_by_model(runs: list[Run], deadband: float = 0.0, progress: bool = Tru
                 if phantom is None:
                     raise GwtoolError("--camera-mm-per-px needs the run's phantom (its mm per px)", run.path)
                 scale = float(phantom.mm_per_px) / camera_mm_per_px
+            scales.add(camera_mm_per_px if camera_mm_per_px is not None
+                       else float(phantom.mm_per_px) if phantom is not None else None)
             jobs += [(f, zone_of, scale) for f in files]
-        stats = out[model] = MotionStats(deadband=float(deadband))
+        mm_per_px = scales.pop() if len(scales) == 1 else None  # tracker pixels of one scale, else unknown
+        stats = out[model] = MotionStats(deadband=float(deadband), mm_per_px=mm_per_px)
         for f, zone_of, scale in track(jobs, description=f"{model}: trajectories", disable=not progress):
             stats.add(load_trajectory(f), zone_of, scale)
     return out
