@@ -35,6 +35,7 @@ _COMMAND_MODULES = (
     "gwtool.cli.stats",
     "gwtool.cli.robot",
     "gwtool.cli.experiment",
+    "gwtool.cli.calibrate",
 )
 
 
