@@ -41,11 +41,16 @@ def calibrate(target: str | Path, calibration: str | Path, out: str | Path, mode
     job = Job(str(calibration), str(target), model, factory, base_loader)
     prepared = prepare(job)
     n = trials or prepared.calibration.spec.search.trials
+    db = out / "study.db"
+    if db.exists() and not resume:
+        raise GwtoolError("a calibration study is already here; --resume continues it, or choose another --out", db)
+    if resume and not db.exists():
+        raise GwtoolError("--resume: no calibration study here to continue", db)
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise GwtoolError(f"cannot create output folder ({exc.strerror})", out) from None
-    study = optimise(job, prepared, out / "study.db", n, workers=workers, resume=resume, progress=progress)
+    study = optimise(job, prepared, db, n, workers=workers, resume=resume, progress=progress)
     return finish(prepared, study, out)
 
 
