@@ -18,7 +18,7 @@ from gwtool.calibrate.loss import Row, tv_distance, weighted_tv
 from gwtool.calibrate.parameters import InvalidCandidate, apply_values, field_at
 from gwtool.calibrate.targets import load_target
 from gwtool.robot.log import LogMeta, RobotLogWriter
-from gwtool.stats.motion import DISPLACEMENT_BINS, MotionStats, motion_stats
+from gwtool.stats.motion import MotionStats, motion_stats
 from gwtool.stats.motion_file import read_motion_file, to_json
 from gwtool.stats.trajectories import Trajectory
 

@@ -91,7 +91,7 @@ def optimise(job: Job, prepared: Prepared, db: Path, trials: int, workers: int =
     for p in procs:
         p.start()
     try:
-        _watch(study, procs, trials, errors, progress)
+        _watch(db, procs, trials, errors, progress)
     except KeyboardInterrupt:
         # A terminal's Ctrl-C reaches every worker (one process group); a signal sent to this process
         # alone is passed on. Each worker stops after its running command, its trial marked failed.
@@ -110,17 +110,21 @@ def optimise(job: Job, prepared: Prepared, db: Path, trials: int, workers: int =
     return study
 
 
-def _watch(study: Any, procs: list, trials: int, errors: Any, progress: bool) -> None:
+def _watch(db: Path, procs: list, trials: int, errors: Any, progress: bool) -> None:
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
     columns = [TextColumn("calibrate"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
                TextColumn("{task.fields[best]}")]
     with Progress(*columns, disable=not progress, transient=False) as bar:
         task = bar.add_task("trials", total=trials, best="")
+        from optuna.trial import TrialState
+
+        store = storage(db)
+        sid = store.get_study_id_from_name(STUDY)  # counts and the best value only: no trial is loaded
         while True:
-            done = completed(study)
-            best = min((t.value for t in done), default=None)
-            bar.update(task, completed=min(len(done), trials), best=f"best loss {best:.4f}" if best is not None else "")
+            n = store.get_n_trials(sid, state=TrialState.COMPLETE)
+            best = store.get_best_trial(sid).value if n else None
+            bar.update(task, completed=min(n, trials), best=f"best loss {best:.4f}" if best is not None else "")
             try:
                 message = errors.get_nowait()
             except queue.Empty:
@@ -129,7 +133,7 @@ def _watch(study: Any, procs: list, trials: int, errors: Any, progress: bool) ->
                 raise GwtoolError(message)
             if not any(p.is_alive() for p in procs):
                 break
-            time.sleep(0.5)
+            time.sleep(1.0)
     try:
         message = errors.get(timeout=0.5)
     except queue.Empty:
