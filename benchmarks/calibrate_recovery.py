@@ -32,7 +32,7 @@ def main() -> None:
     from gwtool.calibrate.parameters import apply_values
     from gwtool.calibrate.run import calibrate
     from gwtool.calibrate.synthetic import mixed_commands, write_simulated_log
-    from gwtool.env.env import load_phantom
+    from gwtool.phantom.cache import load_cached
     from gwtool.rodsim.setup import Setup
 
     ap = argparse.ArgumentParser()
@@ -45,7 +45,7 @@ def main() -> None:
     print(f"cpu: {cpu_info().model}")
     folder = args.out or Path(tempfile.mkdtemp(prefix="calibrate_recovery_"))
     folder.mkdir(parents=True, exist_ok=True)
-    ph = load_phantom("lad2d")
+    ph = load_cached("lad2d")
     t0 = time.perf_counter()
     write_simulated_log(folder / "log.csv", ph, apply_values(Setup.default(), TRUTH),
                         mixed_commands(args.episodes, args.steps, seed=7), deadband_px=1.0)

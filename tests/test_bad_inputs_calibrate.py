@@ -75,7 +75,7 @@ def run(target="log.csv", *extra):
 
 CASES = [
     # robot logs (read by gwtool.robot.log, owned there)
-    Bad("log-unknown-command", run(), "log.csv: line 3: field command: Input should be",
+    Bad("log-unknown-command", run(), "log.csv: line 3: invalid field command: Input should be",
         files(log_rows=log_row(1, "1,1,X,11.0,20.0,proximal,ok,agent,0.1"))),
     Bad("log-non-monotone-steps", run(), "log.csv: line 4: episode 1 step 3, expected step 2",
         files(log_rows=log_row(2, "1,3,R,11.0,21.5,proximal,ok,agent,0.2"))),
@@ -95,11 +95,11 @@ CASES = [
         files(motion=edit_row(1, n_0=-1))),
     Bad("motion-n-mismatch", run("motion.json"), "motion.json: displacement.2: n = 7 but the bin counts add up to 3",
         files(motion=edit_row(2, n=7))),
-    Bad("motion-bad-command", run("motion.json"), "motion.json: field displacement.0.command",
+    Bad("motion-bad-command", run("motion.json"), "motion.json: invalid field displacement.0.command",
         files(motion=edit_row(0, command="X"))),
-    Bad("motion-negative-deadband", run("motion.json"), "motion.json: field deadband_px",
+    Bad("motion-negative-deadband", run("motion.json"), "motion.json: invalid field deadband_px",
         files(motion=lambda d: {**d, "deadband_px": -1})),
-    Bad("motion-wrong-format", run("motion.json"), "motion.json: field format",
+    Bad("motion-wrong-format", run("motion.json"), "motion.json: invalid field format",
         files(motion=lambda d: {**d, "format": "something-else"})),
     Bad("motion-several-models", run("motion.json"), "motion.json: the file holds several models (P2, P1); choose one",
         files(motion=second_model)),
@@ -109,37 +109,37 @@ CASES = [
         lambda tmp: (files()(tmp), (tmp / "motion.json").write_text("{nope"))),
     Bad("target-kind", run("cal.yaml"), "cal.yaml: a calibration target is a robot log", files()),
     # calibration files: bounds against the Setup model's own field constraints
-    Bad("bounds-below-physical", run(), "cal.yaml: field parameters.catheter.mu_k: low -0.1 is outside the physical "
+    Bad("bounds-below-physical", run(), "cal.yaml: invalid field parameters.catheter.mu_k: low -0.1 is outside the physical "
         "range of the field (>= 0 and <= 2)", files(cal="parameters:\n  catheter.mu_k: {low: -0.1, high: 0.09}\n")),
-    Bad("bounds-above-physical", run(), "cal.yaml: field parameters.phantom.depth_mm: high 80 is outside the physical "
+    Bad("bounds-above-physical", run(), "cal.yaml: invalid field parameters.phantom.depth_mm: high 80 is outside the physical "
         "range of the field (> 0 and <= 50)",
         files(cal="parameters:\n  phantom.depth_mm: {low: 1.0, high: 80.0, start: 3.0}\n")),
-    Bad("bounds-positive-field", run(), "field parameters.drive.rollers.normal_force_n: low -1 is outside",
+    Bad("bounds-positive-field", run(), "invalid field parameters.drive.rollers.normal_force_n: low -1 is outside",
         files(cal="parameters:\n  drive.rollers.normal_force_n: {low: -1, high: 5}\n")),
-    Bad("bounds-reversed", run(), "cal.yaml: line 2: invalid field parameters.catheter.mu_k: Value error, low (0.09) "
+    Bad("bounds-reversed", run(), "cal.yaml: line 2: invalid field parameters.catheter.mu_k: low (0.09) "
         "must be below high (0.02)", files(cal="parameters:\n  catheter.mu_k: {low: 0.09, high: 0.02}\n")),
-    Bad("bounds-log-nonpositive", run(), "invalid field parameters.catheter.mu_k: Value error, a log-scale parameter "
+    Bad("bounds-log-nonpositive", run(), "invalid field parameters.catheter.mu_k: a log-scale parameter "
         "needs low > 0", files(cal="parameters:\n  catheter.mu_k: {low: 0.0, high: 0.09, log: true}\n")),
-    Bad("unknown-field", run(), "cal.yaml: field parameters.catheter.friction: catheter has no field 'friction'",
+    Bad("unknown-field", run(), "cal.yaml: invalid field parameters.catheter.friction: catheter has no field 'friction'",
         files(cal="parameters:\n  catheter.friction: {low: 0.1, high: 0.2}\n")),
-    Bad("not-a-number-field", run(), "cal.yaml: field parameters.catheter.name: not a number field",
+    Bad("not-a-number-field", run(), "cal.yaml: invalid field parameters.catheter.name: not a number field",
         files(cal="parameters:\n  catheter.name: {low: 0.1, high: 0.2}\n")),
-    Bad("unset-without-start", run(), "field parameters.phantom.depth_mm: the base set-up leaves it unset (null); give start",
+    Bad("unset-without-start", run(), "invalid field parameters.phantom.depth_mm: the base set-up leaves it unset (null); give start",
         files(cal="parameters:\n  phantom.depth_mm: {low: 1.0, high: 5.0}\n")),
-    Bad("base-outside-bounds", run(), "field parameters.catheter.mu_k: the base set-up's value 0.07 lies outside",
+    Bad("base-outside-bounds", run(), "invalid field parameters.catheter.mu_k: the base set-up's value 0.07 lies outside",
         files(cal="parameters:\n  catheter.mu_k: {low: 0.01, high: 0.05}\n")),
-    Bad("start-outside-bounds", run(), "invalid field parameters.catheter.mu_k: Value error, start (0.5) must lie within",
+    Bad("start-outside-bounds", run(), "invalid field parameters.catheter.mu_k: start (0.5) must lie within",
         files(cal="parameters:\n  catheter.mu_k: {low: 0.01, high: 0.2, start: 0.5}\n")),
-    Bad("start-invalid-setup", run(), "cal.yaml: field parameters: the starting values are not a valid set-up (field "
-        "catheter: mu_k (0.2) must not exceed mu_s (0.1))",
+    Bad("start-invalid-setup", run(), "cal.yaml: invalid field parameters: the starting values are not a valid set-up "
+        "(invalid field catheter: mu_k (0.2) must not exceed mu_s (0.1))",
         files(cal="parameters:\n  catheter.mu_k: {low: 0.01, high: 0.3, start: 0.2}\n")),
     Bad("no-parameters", run(), "cal.yaml: line 1: invalid field parameters: Field required", files(cal="setup: bench_jl35\n")),
     Bad("unknown-key", run(), "cal.yaml: line 4: invalid field search.trails: Extra inputs are not permitted",
         files(cal=GOOD_CAL + "search:\n  trails: 5\n")),
-    Bad("unknown-setup", run(), "cal.yaml: field setup: unknown set-up preset 'nope'", files(cal="setup: nope\n" + GOOD_CAL)),
-    Bad("missing-setup-file", run(), "cal.yaml: field setup:", files(cal="setup: absent.yaml\n" + GOOD_CAL)),
-    Bad("unknown-phantom", run(), "cal.yaml: field phantom:", files(cal="phantom: nowhere\n" + GOOD_CAL)),
-    Bad("steps-term-on-motion-file", run("motion.json"), "cal.yaml: field loss.steps_weight: the steps-per-episode term "
+    Bad("unknown-setup", run(), "cal.yaml: invalid field setup: unknown set-up preset 'nope'", files(cal="setup: nope\n" + GOOD_CAL)),
+    Bad("missing-setup-file", run(), "cal.yaml: invalid field setup:", files(cal="setup: absent.yaml\n" + GOOD_CAL)),
+    Bad("unknown-phantom", run(), "cal.yaml: invalid field phantom:", files(cal="phantom: nowhere\n" + GOOD_CAL)),
+    Bad("steps-term-on-motion-file", run("motion.json"), "cal.yaml: invalid field loss.steps_weight: the steps-per-episode term "
         "needs a robot log target", files(cal=GOOD_CAL + "loss: {steps_weight: 1.0}\n")),
     # options and the output folder
     Bad("out-is-a-file", run(), "out: output path exists and is not a folder",

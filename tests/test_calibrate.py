@@ -20,7 +20,7 @@ from gwtool.calibrate.targets import load_target
 from gwtool.robot.log import LogMeta, RobotLogWriter
 from gwtool.stats.motion import MotionStats, motion_stats
 from gwtool.stats.motion_file import read_motion_file, to_json
-from gwtool.stats.trajectories import Trajectory
+from gwtool.runs import Trajectory
 
 FULL = os.environ.get("GWTOOL_FULL") == "1"
 
@@ -106,10 +106,10 @@ def test_parameter_paths_and_bounds_come_from_the_setup_model():
 def _recovery_case(tmp_path, truth: dict, free: dict, episodes: int, steps: int):
     """A robot log simulated at `truth` (the base set-up otherwise) and a calibration file freeing `free`."""
     from gwtool.calibrate.synthetic import mixed_commands, write_simulated_log
-    from gwtool.env.env import load_phantom
+    from gwtool.phantom.cache import load_cached
     from gwtool.rodsim.setup import Setup
 
-    ph = load_phantom("lad2d")
+    ph = load_cached("lad2d")
     write_simulated_log(tmp_path / "log.csv", ph, apply_values(Setup.default(), truth),
                         mixed_commands(episodes, steps, seed=7), deadband_px=1.0)
     lines = [f"  {k}: {{low: {lo}, high: {hi}, start: {s}}}" for k, (lo, hi, s) in free.items()]

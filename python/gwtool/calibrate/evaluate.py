@@ -22,8 +22,8 @@ from gwtool.calibrate.parameters import InvalidCandidate, LossSpec
 from gwtool.calibrate.script import Script, steps_to_end
 from gwtool.calibrate.targets import Target
 from gwtool.errors import GwtoolError
-from gwtool.stats.motion import MotionStats, phantom_zone_locator
-from gwtool.stats.trajectories import Trajectory
+from gwtool.runs import Trajectory
+from gwtool.stats.motion import MotionStats
 
 BackendFactory = Callable[[Any, Any], Any]  # (phantom, candidate set-up) -> a SimBackend
 
@@ -33,7 +33,7 @@ def setup_backend(phantom: Any, setup: Any) -> Any:
     from gwtool.env.backend import SimBackend
     from gwtool.env.config import EnvConfig
 
-    return SimBackend(phantom, None, 0, EnvConfig().command_duration_s, setup=setup)
+    return SimBackend(phantom, None, 0, EnvConfig().wire, setup=setup)
 
 
 @dataclass
@@ -57,11 +57,11 @@ class Evaluator:
     def __init__(self, target: Target, script: Script, phantom: Any, loss: LossSpec,
                  factory: BackendFactory = setup_backend) -> None:
         if loss.steps_weight > 0 and target.episodes is None:
-            raise GwtoolError("field loss.steps_weight: the steps-per-episode term needs a robot log target (the "
+            raise GwtoolError("invalid field loss.steps_weight: the steps-per-episode term needs a robot log target (the "
                               "episodes' commands and where they ended); a motion-statistics file has neither")
         self.target, self.script, self.phantom, self.spec, self.factory = target, script, phantom, loss, factory
         self.scale = float(phantom.mm_per_px) / float(target.mm_per_px or phantom.mm_per_px)
-        self.zone_of = phantom_zone_locator(phantom) if target.zoned else None
+        self.zone_of = phantom.zone_of if target.zoned else None
         self.target_steps = [steps_to_end(e.tip_px, e.tip_px[-1], loss.end_radius_px)
                              for e in (target.episodes or ())]
 

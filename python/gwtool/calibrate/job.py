@@ -69,15 +69,15 @@ def _resolve(name: str | None, default: Callable) -> Callable:
 def prepare(job: Job) -> Prepared:
     """Read and check the inputs, load the phantom, fix the script; GwtoolError naming the file otherwise."""
     from gwtool.calibrate.evaluate import setup_backend
-    from gwtool.env.env import load_phantom
+    from gwtool.phantom.cache import load_cached
 
     target = load_target(job.target, job.model)
     cal = read_calibration(job.calibration, _resolve(job.base_loader, load_base_setup))
     name = cal.spec.phantom or target.phantom or DEFAULT_PHANTOM
     try:
-        phantom = load_phantom(name)
+        phantom = load_cached(name)
     except GwtoolError as exc:
-        where = "field phantom" if cal.spec.phantom else "the robot log's phantom"
+        where = "invalid field phantom" if cal.spec.phantom else "the robot log's phantom"
         raise GwtoolError(f"{where}: {exc}", job.calibration) from None
     s = cal.spec.script
     script = make_script(target, s.episodes, s.steps, s.seed)

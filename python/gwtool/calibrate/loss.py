@@ -14,8 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from gwtool.stats.motion import ALL_ZONES, DISPLACEMENT_BINS, WAIT_BINS, MotionStats
-from gwtool.stats.trajectories import COMMANDS
+from gwtool.stats.motion import ALL_ZONES, COMMANDS, DISPLACEMENT_BINS, WAIT_BINS, MotionStats
 
 
 @dataclass(frozen=True)

@@ -135,7 +135,7 @@ def read_calibration(path: str | Path, load_base: Callable[[str | None, Path | N
     try:
         base = load_base(spec.setup, path.parent)
     except GwtoolError as exc:
-        raise GwtoolError(f"field setup: {exc}", path) from None
+        raise GwtoolError(f"invalid field setup: {exc}", path) from None
     return resolve(spec, base, path)
 
 
@@ -143,7 +143,7 @@ def resolve(spec: CalibrationFile, base: BaseModel, path: Path | None = None) ->
     """Check every free path and bound against the base set-up's model; GwtoolError naming the field."""
     params = []
     for name, free in spec.parameters.items():
-        where = f"field parameters.{name}"
+        where = f"invalid field parameters.{name}"
         try:
             current, constraints = field_at(base, name)
             check_bounds(free, constraints)
@@ -160,7 +160,7 @@ def resolve(spec: CalibrationFile, base: BaseModel, path: Path | None = None) ->
     try:
         cal.candidate(cal.start)
     except InvalidCandidate as exc:
-        raise GwtoolError(f"field parameters: the starting values are not a valid set-up ({exc})", path) from None
+        raise GwtoolError(f"invalid field parameters: the starting values are not a valid set-up ({exc})", path) from None
     return cal
 
 

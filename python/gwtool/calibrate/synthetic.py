@@ -13,8 +13,7 @@ from typing import Any, Sequence
 import numpy as np
 
 from gwtool.calibrate.evaluate import BackendFactory, replay, setup_backend
-from gwtool.stats.motion import phantom_zone_locator
-from gwtool.stats.trajectories import COMMANDS
+from gwtool.stats.motion import COMMANDS
 
 
 def mixed_commands(episodes: int, steps: int, mix: Sequence[float] = (0.8, 0.05, 0.15), seed: int = 0) -> list[np.ndarray]:
@@ -34,14 +33,13 @@ def write_simulated_log(path: str | Path, phantom: Any, setup: Any, commands: li
         tips, _ = replay(backend, commands, advance_mm, rotate_deg)
     finally:
         backend.close()
-    zone_of = phantom_zone_locator(phantom)
     meta = LogMeta(mm_per_px=float(phantom.mm_per_px), deadband_px=float(deadband_px), advance_mm=advance_mm,
                    rotate_deg=rotate_deg, phantom=str(getattr(phantom, "id", "")), robot="simulator")
     writer = RobotLogWriter(path, meta)
     try:
         for actions, px in zip(commands, tips):
             writer.start_episode()
-            zones = zone_of(px) if zone_of is not None else [""] * len(px)
+            zones = phantom.zone_of(px)
             shown = px[0]
             for k, (p, z) in enumerate(zip(px, zones)):
                 if np.hypot(*(p - shown)) > deadband_px:

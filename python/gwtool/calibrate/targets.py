@@ -16,8 +16,8 @@ from pathlib import Path
 import numpy as np
 
 from gwtool.errors import GwtoolError
-from gwtool.stats.motion import ALL_ZONES, MotionStats
-from gwtool.stats.trajectories import COMMANDS, Trajectory
+from gwtool.runs import Trajectory
+from gwtool.stats.motion import ALL_ZONES, COMMANDS, MotionStats
 
 
 @dataclass(frozen=True)
