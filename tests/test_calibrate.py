@@ -100,6 +100,10 @@ def test_parameter_paths_and_bounds_come_from_the_setup_model():
     assert moved.catheter.mu_s == base.catheter.mu_s and isinstance(moved, Setup)
     with pytest.raises(InvalidCandidate, match="mu_k .* must not exceed mu_s"):
         apply_values(base, {"catheter.mu_k": base.catheter.mu_s + 0.01})
+    radius = base.catheter.segments[1].radius_mm  # list items by index
+    assert field_at(base, "catheter.segments.1.radius_mm") == (radius, {"ge": 2.0, "le": 10_000.0})
+    bent = apply_values(base, {"catheter.segments.1.radius_mm": radius + 1.0})
+    assert bent.catheter.segments[1].radius_mm == radius + 1.0 and bent.catheter.segments[0] == base.catheter.segments[0]
 
 
 # ---- the simulator at known set-up values ----------------------------------------------------------

@@ -7,10 +7,9 @@
 from __future__ import annotations
 
 import hashlib
-import importlib
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 from gwtool.calibrate.evaluate import Evaluator
 from gwtool.calibrate.parameters import Calibration, read_calibration
@@ -21,25 +20,13 @@ from gwtool.errors import GwtoolError
 DEFAULT_PHANTOM = "lad2d"
 
 
-def load_base_setup(name: str | None, folder: Path | None) -> Any:
-    """The base set-up of a calibration file: a bundled preset, or a YAML file (relative to the file's folder)."""
-    from gwtool.rodsim.setup import load_setup
-
-    if name is not None and name.endswith((".yaml", ".yml")) and folder is not None and not Path(name).is_absolute():
-        name = str(folder / name)
-    return load_setup(name)
-
-
 @dataclass(frozen=True)
 class Job:
-    """What to fit (target), how (calibration file), and seams for the simulator and the base set-up
-    ("module:function" names; None: the set-up's SimBackend and gwtool.rodsim.setup)."""
+    """What to fit (target: a robot log or motion file), how (the calibration file) and which model of the file."""
 
     calibration: str
     target: str
     model: str | None = None
-    factory: str | None = None
-    base_loader: str | None = None
 
     def fingerprint(self) -> str:
         """Digest of the two input files and the model: a study resumes only with the same inputs."""
@@ -59,20 +46,12 @@ class Prepared:
     evaluator: Evaluator
 
 
-def _resolve(name: str | None, default: Callable) -> Callable:
-    if name is None:
-        return default
-    module, _, attr = name.partition(":")
-    return getattr(importlib.import_module(module), attr)
-
-
 def prepare(job: Job) -> Prepared:
     """Read and check the inputs, load the phantom, fix the script; GwtoolError naming the file otherwise."""
-    from gwtool.calibrate.evaluate import setup_backend
     from gwtool.phantom.cache import load_cached
 
     target = load_target(job.target, job.model)
-    cal = read_calibration(job.calibration, _resolve(job.base_loader, load_base_setup))
+    cal = read_calibration(job.calibration)
     name = cal.spec.phantom or target.phantom or DEFAULT_PHANTOM
     try:
         phantom = load_cached(name)
@@ -82,7 +61,7 @@ def prepare(job: Job) -> Prepared:
     s = cal.spec.script
     script = make_script(target, s.episodes, s.steps, s.seed)
     try:
-        evaluator = Evaluator(target, script, phantom, cal.spec.loss, _resolve(job.factory, setup_backend))
+        evaluator = Evaluator(target, script, phantom, cal.spec.loss)
     except GwtoolError as exc:
         raise GwtoolError(str(exc), job.calibration) from None
     return Prepared(cal, target, script, phantom, evaluator)

@@ -22,11 +22,12 @@ import types
 import typing
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Callable, Mapping
+from typing import Any, Mapping
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from gwtool.errors import GwtoolError, validation_message
+from gwtool.rodsim.setup import Setup, load_setup
 
 MAX_PARAMETERS = 32
 
@@ -111,7 +112,7 @@ class InvalidCandidate(ValueError):
 class Calibration:
     """The calibration file resolved: the base set-up, the free parameters and the settings."""
 
-    base: BaseModel
+    base: Setup
     parameters: tuple[Parameter, ...]
     spec: CalibrationFile
     path: Path | None
@@ -120,26 +121,33 @@ class Calibration:
     def start(self) -> dict[str, float]:
         return {p.path: p.start for p in self.parameters}
 
-    def candidate(self, values: Mapping[str, float]) -> BaseModel:
+    def candidate(self, values: Mapping[str, float]) -> Setup:
         """The base set-up with the free fields set to `values` (validated by the model)."""
         return apply_values(self.base, values)
 
 
-def read_calibration(path: str | Path, load_base: Callable[[str | None, Path | None], BaseModel]) -> Calibration:
-    """Read and check a calibration file; `load_base(name_or_path, folder)` loads the base set-up."""
+def load_base_setup(name: str | None, folder: Path | None) -> Setup:
+    """The base set-up of a calibration file: a bundled preset, or a YAML file (relative to the file's folder)."""
+    if name is not None and name.endswith((".yaml", ".yml")) and folder is not None and not Path(name).is_absolute():
+        name = str(folder / name)
+    return load_setup(name)
+
+
+def read_calibration(path: str | Path) -> Calibration:
+    """Read and check a calibration file and its base set-up."""
     from gwtool.yamlio import read_mapping, read_text, validate
 
     path = Path(path)
     data = read_mapping(path, what="calibration file")
     spec = validate(CalibrationFile, data, path, read_text(path))
     try:
-        base = load_base(spec.setup, path.parent)
+        base = load_base_setup(spec.setup, path.parent)
     except GwtoolError as exc:
         raise GwtoolError(f"invalid field setup: {exc}", path) from None
     return resolve(spec, base, path)
 
 
-def resolve(spec: CalibrationFile, base: BaseModel, path: Path | None = None) -> Calibration:
+def resolve(spec: CalibrationFile, base: Setup, path: Path | None = None) -> Calibration:
     """Check every free path and bound against the base set-up's model; GwtoolError naming the field."""
     params = []
     for name, free in spec.parameters.items():
@@ -220,19 +228,9 @@ def check_bounds(free: FreeSpec, c: Mapping[str, float]) -> None:
         raise ValueError(f"high {free.high:g} is outside the physical range of the field ({rng})")
 
 
-def apply_values(base: BaseModel, values: Mapping[str, float]) -> BaseModel:
-    """A validated copy of `base` with dotted fields set; InvalidCandidate if the model refuses it."""
-    data = base.model_dump()
-    for path, value in values.items():
-        node: Any = data
-        *parents, leaf = path.split(".")
-        for p in parents:
-            node = node[int(p)] if isinstance(node, list) else node[p]
-        if isinstance(node, list):
-            node[int(leaf)] = float(value)
-        else:
-            node[leaf] = float(value)
+def apply_values(base: Setup, values: Mapping[str, float]) -> Setup:
+    """A validated copy of `base` with dotted fields set (Setup.replace); InvalidCandidate if the model refuses it."""
     try:
-        return type(base).model_validate(data)
+        return base.replace(**{path: float(v) for path, v in values.items()})
     except ValidationError as exc:
         raise InvalidCandidate(validation_message(exc)) from None

@@ -26,8 +26,7 @@ class Result:
 
 
 def calibrate(target: str | Path, calibration: str | Path, out: str | Path, model: str | None = None,
-              trials: int | None = None, workers: int = 1, resume: bool = False, progress: bool = True,
-              factory: str | None = None, base_loader: str | None = None) -> Result:
+              trials: int | None = None, workers: int = 1, resume: bool = False, progress: bool = True) -> Result:
     """Fit the calibration file's free parameters to the target; see the module docstring for OUT/."""
     from gwtool.calibrate.search import optimise
     from gwtool.fileio import check_output_folder
@@ -38,7 +37,7 @@ def calibrate(target: str | Path, calibration: str | Path, out: str | Path, mode
         raise GwtoolError(f"--workers must be at least 1, not {workers}")
     if trials is not None and trials < 1:
         raise GwtoolError(f"--trials must be at least 1, not {trials}")
-    job = Job(str(calibration), str(target), model, factory, base_loader)
+    job = Job(str(calibration), str(target), model)
     prepared = prepare(job)
     n = trials or prepared.calibration.spec.search.trials
     db = out / "study.db"

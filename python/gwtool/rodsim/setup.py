@@ -191,14 +191,15 @@ class Setup(_Model):
         return cls.preset(DEFAULT_SETUP)
 
     def replace(self, **changes: Any) -> "Setup":
-        """A validated copy with fields changed; nested fields by dotted name ("drive.rollers.mu_s")."""
+        """A validated copy with fields changed; nested fields by dotted name ("drive.rollers.mu_s"), list
+        items by index ("catheter.segments.0.radius_mm")."""
         data = self.model_dump()
         for key, value in changes.items():
             node = data
             *parents, leaf = key.split(".")
             for p in parents:
-                node = node[p]
-            node[leaf] = value
+                node = node[int(p)] if isinstance(node, list) else node[p]
+            node[int(leaf) if isinstance(node, list) else leaf] = value
         return type(self).model_validate(data)
 
     # ---- what the simulator needs --------------------------------------------------------------
