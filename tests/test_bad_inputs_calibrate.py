@@ -13,6 +13,7 @@ import pytest
 
 from badinput import Bad, check_bad_input
 from gwtool.robot.log import LogMeta
+from gwtool.rodsim.setup import SETUPS_DIR
 from gwtool.stats.motion import DISPLACEMENT_BINS, WAIT_BINS, MotionStats
 from gwtool.stats.motion_file import to_json
 
@@ -67,6 +68,15 @@ def log_row(i, row):
     rows = list(LOG_ROWS)
     rows[i] = row
     return rows
+
+
+BENCH = (SETUPS_DIR / "bench_jl35.yaml").read_text()
+DEPTH_LINE = BENCH.splitlines().index("  depth_mm: null") + 1
+
+
+def bad_setup(tmp: Path) -> None:
+    """./bad.yaml: the bundled bench set-up with a channel depth of -1 mm."""
+    (tmp / "bad.yaml").write_text(BENCH.replace("  depth_mm: null", "  depth_mm: -1.0"))
 
 
 def run(target="log.csv", *extra):
@@ -141,6 +151,15 @@ CASES = [
     Bad("unknown-phantom", run(), "cal.yaml: invalid field phantom:", files(cal="phantom: nowhere\n" + GOOD_CAL)),
     Bad("steps-term-on-motion-file", run("motion.json"), "cal.yaml: invalid field loss.steps_weight: the steps-per-episode term "
         "needs a robot log target", files(cal=GOOD_CAL + "loss: {steps_weight: 1.0}\n")),
+    # --setup of the commands that take a (calibrated) set-up file: checked before anything is made
+    Bad("setup-option-missing-file", ["navigate", "--setup", "absent.yaml", "-o", "nav"],
+        "--setup: absent.yaml: file not found"),
+    Bad("setup-option-bad-field", ["demo", "script", "--setup", "bad.yaml", "-o", "demos"],
+        f"--setup: bad.yaml: line {DEPTH_LINE}: invalid field phantom.depth_mm: Input should be greater than 0", bad_setup),
+    Bad("setup-option-unknown-preset", ["eval", "model.pt", "--stage", "proximal", "--setup", "nope"],
+        "--setup: unknown set-up preset 'nope'"),
+    Bad("setup-option-record", ["demo", "record", "--setup", "absent.yaml", "--port", "0"],
+        "--setup: absent.yaml: file not found"),
     # options and the output folder
     Bad("out-is-a-file", run(), "out: output path exists and is not a folder",
         lambda tmp: (files()(tmp), (tmp / "out").write_text("x"))),

@@ -13,6 +13,7 @@ from rich.markup import escape
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
+from gwtool.cli.options import SETUP_HELP, check_setup
 from gwtool.errors import GwtoolError
 
 
@@ -32,6 +33,7 @@ def record(
     operator: str = typer.Option("", help="Operator id stored in every episode file."),
     seed: Optional[int] = typer.Option(None, help="Episode k of the folder resets with seed S+k-1."),
     max_steps: int = typer.Option(500, help="Steps after which an episode ends unfinished (paper: 500)."),
+    setup: Optional[str] = typer.Option(None, help=SETUP_HELP),
 ) -> None:
     """Serve the recorder page, record episodes until every target has its quota or the operator finishes."""
     from gwtool.recorder.server import RecorderServer, check_port, is_loopback
@@ -41,10 +43,11 @@ def record(
     if not is_loopback(host) and not allow_remote:
         raise GwtoolError(f"--host {host} is not a loopback address; add --allow-remote to expose the recorder")
     check_port(host, port)
+    check_setup(setup)
     out_dir = out if out is not None else Path("demos") / f"{Path(phantom).name}-human"
     session = RecordingSession.for_phantom(
         phantom, _split_targets(targets), out_dir, episodes_per_target=episodes, operator=operator, seed=seed,
-        max_steps=max_steps,
+        max_steps=max_steps, setup=setup,
     )
     if session.finished.is_set():
         console.print(f"{out_dir}: every target already has {episodes} episodes; nothing to record")

@@ -11,7 +11,7 @@ from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
-from gwtool.cli.options import check_seed
+from gwtool.cli.options import SETUP_HELP, check_seed, check_setup
 from gwtool.fileio import atomic_write_bytes, atomic_write_text, check_output_folder
 
 
@@ -21,6 +21,7 @@ def navigate(
     out: Path = typer.Option(Path("out/navigate"), "-o", "--out", help="Output folder for path.png and summary.json."),
     seed: int = typer.Option(0, help="Seed of the episodes (target k uses seed S+k)."),
     device: Optional[str] = typer.Option(None, help="Device preset name or YAML file (default: the bundled default wire)."),
+    setup: Optional[str] = typer.Option(None, help=SETUP_HELP),
 ) -> None:
     """Drive the wire through the phantom with the scripted expert and picture the path it took."""
     import cv2
@@ -30,9 +31,10 @@ def navigate(
     from gwtool.env.render import path_picture
 
     check_seed(seed)
+    check_setup(setup)
     check_output_folder(out)
     console = Console()
-    env = GuidewireEnv(phantom=phantom, stage=None, targets=target, device=device, seed=seed)
+    env = GuidewireEnv(phantom=phantom, stage=None, targets=target, device=device, seed=seed, setup=setup)
     names = resolve_targets(env.phantom, None, target)
     episodes, wires = [], []
     with Progress(TextColumn("navigating {task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),

@@ -8,7 +8,7 @@ from typing import Optional
 
 import typer
 
-from gwtool.cli.options import check_seed
+from gwtool.cli.options import SETUP_HELP, check_seed, check_setup
 from gwtool.errors import GwtoolError
 from gwtool.fileio import check_output_folder
 
@@ -104,6 +104,7 @@ def register(app: typer.Typer, phantom_app: typer.Typer | None = None, demo_app:
         episodes: int = typer.Option(100, help="Evaluation episodes."),
         seed: int = typer.Option(0, help="Random seed."),
         max_steps: int = typer.Option(500, help="Step limit per episode (paper: 500)."),
+        setup: Optional[str] = typer.Option(None, help=SETUP_HELP),
         out: Optional[Path] = typer.Option(None, help="Output folder (default: eval-<stage> beside the model)."),
         progress: bool = typer.Option(True, help="Show a progress bar."),
     ) -> None:
@@ -112,10 +113,11 @@ def register(app: typer.Typer, phantom_app: typer.Typer | None = None, demo_app:
         from gwtool.train.evaluate import evaluate
 
         check_seed(seed)
+        check_setup(setup)
         if episodes < 1:
             raise GwtoolError(f"--episodes must be at least 1, got {episodes}")
-        task = validate_config({"phantom": phantom, "stage": stage, "seed": seed, "max_steps": max_steps},
-                               kind=TaskConfig)
+        task = validate_config({"phantom": phantom, "stage": stage, "seed": seed, "max_steps": max_steps,
+                                "env": {"setup": setup}}, kind=TaskConfig)
         out = out or model.parent / f"eval-{stage}"
         check_output_folder(out)
         summary = evaluate(model, out, task, episodes=episodes, progress=progress)

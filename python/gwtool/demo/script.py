@@ -48,14 +48,14 @@ def successful_counts(folder: str | Path) -> dict[str, int]:
 
 def script_demos(out: str | Path, phantom: str = "lad2d", targets: str | list[str] = "prox-main,prox-side",
                  episodes: int = 10, seed: int = 0, max_attempts: int = 3, device: str | None = None,
-                 top_up: bool = False, on_episode: Callable[[str], None] | None = None) -> ScriptResult:
+                 setup: str | None = None, top_up: bool = False, on_episode: Callable[[str], None] | None = None) -> ScriptResult:
     """Let the scripted expert write `episodes` successful episodes per target into `out` (with `top_up`:
     only as many as the folder lacks). A target reached too rarely raises GwtoolError after the others."""
     if episodes < 1:
         raise GwtoolError("--episodes must be at least 1")
     out = Path(out)
     check_output_folder(out)
-    env = GuidewireEnv(phantom=phantom, stage=None, targets=targets, device=device, seed=seed)
+    env = GuidewireEnv(phantom=phantom, stage=None, targets=targets, device=device, seed=seed, setup=setup)
     names = resolve_targets(env.phantom, None, targets)
     existing = episode_paths(out, include_aborted=True) if out.is_dir() else []
     if existing:
