@@ -141,27 +141,74 @@ FREE = {"phantom.depth_mm": (1.5, 5.0, 3.0)}
 TOLERANCE = {"phantom.depth_mm": 0.35}
 
 
-@pytest.mark.slow
-def test_identifiability_recovers_known_setup(tmp_path):
+def quantum(rows) -> float:
+    """The count-weighted TV of one command counted in another bin: 1 / sum_rows(w n) (a move that appears or
+    vanishes also shifts a commands-before-move row, so one command costs one to three quanta)."""
+    return 1.0 / sum(r.weight * float(np.sum(r.target)) for r in rows)
+
+
+@pytest.fixture(scope="module")
+def recovery(tmp_path_factory):
+    """The CI-size identifiability case fitted once (one worker: deterministic given the search seed):
+    (folder, the evaluation at the true values, the calibration's result)."""
+    from gwtool.calibrate.job import Job, prepare
     from gwtool.calibrate.run import calibrate
 
-    episodes, steps, trials = (6, 150, 40) if FULL else (2, 60, 14)
-    log, cal = _recovery_case(tmp_path, TRUTH, FREE, episodes, steps)
-    res = calibrate(log, cal, tmp_path / "out", trials=trials, workers=2, progress=False)
+    tmp = tmp_path_factory.mktemp("recovery")
+    episodes, steps, trials = (6, 150, 40) if FULL else (2, 60, 12)
+    log, cal = _recovery_case(tmp, TRUTH, FREE, episodes, steps)
+    p = prepare(Job(str(cal), str(log)))
+    at_truth = p.evaluator.simulate(p.calibration.candidate(TRUTH))
+    return tmp, at_truth, calibrate(log, cal, tmp / "out", trials=trials, workers=1, progress=False), trials
+
+
+@pytest.mark.slow
+def test_identifiability_recovers_known_setup(recovery):
+    """At the true values the simulation reproduces the log exactly (TV 0: same script, same start, one
+    tracker emulation), so the TV has no floor above 0; it is quantised in steps of 1/sum(w n)."""
+    _, at_truth, res, trials = recovery
+    assert at_truth.tv == 0.0 and at_truth.sim_errors == 0
     rep = res.report
     for p in rep["parameters"]:
         assert abs(p["calibrated"] - TRUTH[p["path"]]) <= TOLERANCE[p["path"]], rep["parameters"]
-    assert rep["tv"]["before"] > 0.02
-    assert rep["tv"]["after"] <= 0.25 * rep["tv"]["before"], rep["tv"]
+    q = quantum(at_truth.rows)
+    assert rep["tv"]["before"] >= 5 * q  # the start is several commands' worth away
+    assert rep["tv"]["after"] <= 0.25 * rep["tv"]["before"], (rep["tv"], q)
     assert rep["trials"]["completed"] >= trials
     names = sorted(p.name for p in res.out.iterdir())
     assert names == ["calibrated_setup.yaml", "report.json", "report.md", "report.png", "study.db"]
-    from gwtool.rodsim.setup import Setup
-
-    fitted = Setup.from_yaml(res.out / "calibrated_setup.yaml")
-    assert fitted.phantom.depth_mm == pytest.approx(rep["parameters"][0]["calibrated"])
     assert json.loads((res.out / "report.json").read_text())["tv"] == rep["tv"]
     assert "| displacement | proximal | F |" in (res.out / "report.md").read_text()
+
+
+@pytest.mark.slow
+def test_calibrated_setup_is_accepted_by_train_eval_demo_and_navigate(recovery, tmp_path):
+    """The set-up file the calibration wrote drives `gwtool navigate --setup`, and train's run config
+    (env.setup), eval's and demo's --setup build their simulator from it."""
+    from typer.testing import CliRunner
+
+    from gwtool.cli.main import app
+    from gwtool.env.env import GuidewireEnv
+    from gwtool.rodsim.setup import Setup
+    from gwtool.train.config import RunConfig, TaskConfig, validate_config
+    from gwtool.train.envs import make_env
+
+    _, _, res, _ = recovery
+    path = res.out / "calibrated_setup.yaml"
+    depth = res.report["parameters"][0]["calibrated"]
+    fitted = Setup.from_yaml(path)
+    assert fitted == Setup.default().replace(**{"phantom.depth_mm": depth, "name": "bench_jl35_calibrated"})
+    for kind in (RunConfig, TaskConfig):  # train's --config, eval's --setup
+        env = make_env(validate_config({"stage": "proximal", "env": {"setup": str(path)}}, kind=kind))
+        assert env.unwrapped.backend.setup == fitted
+        env.close()
+    demo_env = GuidewireEnv(phantom="lad2d", stage=None, targets="prox-main", setup=str(path))  # demo's --setup
+    assert demo_env.backend.setup == fitted
+    demo_env.close()
+    run = CliRunner().invoke(app, ["navigate", "--target", "prox-main", "--setup", str(path), "-o", str(tmp_path / "nav")])
+    assert run.exit_code == 0, run.output
+    summary = json.loads((tmp_path / "nav" / "summary.json").read_text())
+    assert summary["sim_errors"] == 0 and len(summary["targets"]) == 1
 
 
 @pytest.mark.slow

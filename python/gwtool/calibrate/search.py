@@ -154,7 +154,8 @@ def _worker(job: Job, db: str, trials: int, index: int, errors: Any) -> None:
         from optuna.study import MaxTrialsCallback
         from optuna.trial import TrialState
 
-        optuna.logging.set_verbosity(optuna.logging.WARNING)
+        # ERROR: Ctrl-C fails the running trial, and Optuna's warning about it would print a traceback to the user
+        optuna.logging.set_verbosity(optuna.logging.ERROR)
         prepared = prepare(job)
         spec = prepared.calibration.spec.search
         with warnings.catch_warnings():
