@@ -20,6 +20,7 @@ DEFERRED = {
     "gwtool.phantom.mesh_import": "vtk (for .vtk/.vtp surface models) is optional",
     "gwtool.experiment": "the runner and the report (executors, stats, plotting) load on first use",
     "gwtool.experiment.executors": "Ray is optional (pip install gwtool[ray])",
+    "gwtool.calibrate.report": "matplotlib loads only when the report's figure is drawn, not in the search's workers",
     "gwtool.registration": "`import gwtool` registers its environments without importing Gymnasium itself",
     "gwtool.env.backend": "the robot backend (protocol, camera, tracker), built on this module's WireView, loads "
                           "only for backend='robot://...'",

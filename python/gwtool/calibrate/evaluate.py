@@ -21,7 +21,11 @@ from gwtool.calibrate.loss import Row, compare_rows, steps_error, weighted_tv
 from gwtool.calibrate.parameters import InvalidCandidate, LossSpec
 from gwtool.calibrate.script import Script, steps_to_end
 from gwtool.calibrate.targets import Target
+from gwtool.env.actions import RollerDrive
+from gwtool.env.backend import SimBackend
+from gwtool.env.config import EnvConfig
 from gwtool.errors import GwtoolError
+from gwtool.rodsim import Command
 from gwtool.runs import Trajectory
 from gwtool.stats.motion import MotionStats
 
@@ -30,9 +34,6 @@ BackendFactory = Callable[[Any, Any], Any]  # (phantom, candidate set-up) -> a S
 
 def setup_backend(phantom: Any, setup: Any) -> Any:
     """The simulator the env would build for this phantom and set-up (gwtool.env.backend.SimBackend)."""
-    from gwtool.env.backend import SimBackend
-    from gwtool.env.config import EnvConfig
-
     return SimBackend(phantom, None, 0, EnvConfig().wire, setup=setup)
 
 
@@ -101,9 +102,6 @@ def replay(backend: Any, episodes: list[np.ndarray], advance_mm: float, rotate_d
     """Each episode's commands from the start position through the roller drive: the tip (T'+1, 2) in
     phantom px per episode (T' < T when a physics failure ended it, as a non-ok row ends a logged one)
     and the number of failed episodes."""
-    from gwtool.env.actions import RollerDrive
-    from gwtool.rodsim import Command
-
     drive = RollerDrive(advance_mm, rotate_deg)
     out, errors = [], 0
     for actions in episodes:

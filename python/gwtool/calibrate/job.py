@@ -16,6 +16,7 @@ from gwtool.calibrate.parameters import Calibration, read_calibration
 from gwtool.calibrate.script import Script, make_script
 from gwtool.calibrate.targets import Target, load_target
 from gwtool.errors import GwtoolError
+from gwtool.phantom.cache import load_cached
 
 DEFAULT_PHANTOM = "lad2d"
 
@@ -48,8 +49,6 @@ class Prepared:
 
 def prepare(job: Job) -> Prepared:
     """Read and check the inputs, load the phantom, fix the script; GwtoolError naming the file otherwise."""
-    from gwtool.phantom.cache import load_cached
-
     target = load_target(job.target, job.model)
     cal = read_calibration(job.calibration)
     name = cal.spec.phantom or target.phantom or DEFAULT_PHANTOM

@@ -28,6 +28,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_valida
 
 from gwtool.errors import GwtoolError, validation_message
 from gwtool.rodsim.setup import Setup, load_setup
+from gwtool.yamlio import read_mapping, read_text, validate
 
 MAX_PARAMETERS = 32
 
@@ -135,8 +136,6 @@ def load_base_setup(name: str | None, folder: Path | None) -> Setup:
 
 def read_calibration(path: str | Path) -> Calibration:
     """Read and check a calibration file and its base set-up."""
-    from gwtool.yamlio import read_mapping, read_text, validate
-
     path = Path(path)
     data = read_mapping(path, what="calibration file")
     spec = validate(CalibrationFile, data, path, read_text(path))

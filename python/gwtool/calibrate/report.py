@@ -5,12 +5,14 @@ loss per trial. Built from the study alone: each trial stores its simulated coun
 
 from __future__ import annotations
 
+import io
 import json
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from gwtool.fileio import atomic_write_bytes, atomic_write_text
 from gwtool.stats.motion import MotionStats
 
 
@@ -106,8 +108,6 @@ def plot_report(rep: dict[str, Any], losses: list[tuple[int, float]], path: Path
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from gwtool.fileio import atomic_write_bytes
-
     rows = [r for r in rep["rows"] if r["n_target"] > 0]
     ncol = 3
     nrow = (len(rows) + ncol - 1) // ncol + 1
@@ -135,8 +135,6 @@ def plot_report(rep: dict[str, Any], losses: list[tuple[int, float]], path: Path
     ax.set_ylabel("loss")
     ax.legend(fontsize=7)
     fig.tight_layout()
-    import io
-
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=110)
     plt.close(fig)
@@ -145,7 +143,5 @@ def plot_report(rep: dict[str, Any], losses: list[tuple[int, float]], path: Path
 
 
 def write_json(rep: dict[str, Any], path: Path) -> Path:
-    from gwtool.fileio import atomic_write_text
-
     atomic_write_text(path, json.dumps(rep, indent=2) + "\n")
     return path

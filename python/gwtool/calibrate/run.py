@@ -11,9 +11,16 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import yaml
+from optuna.trial import TrialState
+
 from gwtool.calibrate.evaluate import Evaluation
 from gwtool.calibrate.job import Job, Prepared, prepare
+from gwtool.calibrate.report import build_report, plot_report, stats_from_json, to_markdown, write_json
+from gwtool.calibrate.search import optimise
 from gwtool.errors import GwtoolError
+from gwtool.fileio import atomic_write_text, check_output_folder
+from gwtool.yamlio import parse_yaml
 
 SETUP_FILE = "calibrated_setup.yaml"
 
@@ -28,9 +35,6 @@ class Result:
 def calibrate(target: str | Path, calibration: str | Path, out: str | Path, model: str | None = None,
               trials: int | None = None, workers: int = 1, resume: bool = False, progress: bool = True) -> Result:
     """Fit the calibration file's free parameters to the target; see the module docstring for OUT/."""
-    from gwtool.calibrate.search import optimise
-    from gwtool.fileio import check_output_folder
-
     out = Path(out)
     check_output_folder(out)
     if workers < 1:
@@ -54,8 +58,6 @@ def calibrate(target: str | Path, calibration: str | Path, out: str | Path, mode
 
 
 def _evaluation(prepared: Prepared, trial: Any) -> Evaluation:
-    from gwtool.calibrate.report import stats_from_json
-
     t = prepared.target
     stats, steps = stats_from_json(trial.user_attrs["stats"], t.deadband_px, t.mm_per_px)
     ev = Evaluation(stats, steps, int(trial.user_attrs["sim_errors"]), int(trial.user_attrs["commands"]),
@@ -65,11 +67,6 @@ def _evaluation(prepared: Prepared, trial: Any) -> Evaluation:
 
 def finish(prepared: Prepared, study: Any, out: Path) -> Result:
     """Report and calibrated set-up from a finished study."""
-    from optuna.trial import TrialState
-
-    from gwtool.calibrate.report import build_report, plot_report, to_markdown, write_json
-    from gwtool.fileio import atomic_write_text
-
     trials = study.get_trials(deepcopy=False)
     done = [t for t in trials if t.state == TrialState.COMPLETE]
     if not done:
@@ -91,11 +88,6 @@ def finish(prepared: Prepared, study: Any, out: Path) -> Result:
 
 def write_setup(setup: Any, rep: dict[str, Any], path: Path) -> Path:
     """The calibrated set-up as YAML (a header says what it was fitted to), checked by loading it back."""
-    import yaml
-
-    from gwtool.fileio import atomic_write_text
-    from gwtool.yamlio import parse_yaml
-
     data = setup.model_dump(mode="json")
     if "name" in data:
         data["name"] = f"{data['name']}_calibrated"

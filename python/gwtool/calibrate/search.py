@@ -23,7 +23,14 @@ import warnings
 from pathlib import Path
 from typing import Any
 
+import optuna
+from optuna.study import MaxTrialsCallback
+from optuna.trial import TrialState
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
 from gwtool.calibrate.job import Job, Prepared, prepare
+from gwtool.calibrate.parameters import InvalidCandidate
+from gwtool.calibrate.report import stats_to_json
 from gwtool.errors import GwtoolError
 
 STUDY = "calibrate"
@@ -40,8 +47,6 @@ class Interrupted(Exception):
 
 
 def storage(path: Path) -> Any:
-    import optuna
-
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)  # heartbeat_interval
         return optuna.storages.RDBStorage(
@@ -51,8 +56,6 @@ def storage(path: Path) -> Any:
 
 def open_study(job: Job, prepared: Prepared, db: Path, resume: bool) -> Any:
     """Create the study (trial 0 = the starting values) or, with resume, reopen it after checking its inputs."""
-    import optuna
-
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     if db.exists() and not resume:
         raise GwtoolError("a calibration study is already here; --resume continues it, or choose another --out", db)
@@ -74,8 +77,6 @@ def open_study(job: Job, prepared: Prepared, db: Path, resume: bool) -> Any:
 
 
 def completed(study: Any) -> list[Any]:
-    from optuna.trial import TrialState
-
     return study.get_trials(deepcopy=False, states=(TrialState.COMPLETE,))
 
 
@@ -111,14 +112,10 @@ def optimise(job: Job, prepared: Prepared, db: Path, trials: int, workers: int =
 
 
 def _watch(db: Path, procs: list, trials: int, errors: Any, progress: bool) -> None:
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
-
     columns = [TextColumn("calibrate"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
                TextColumn("{task.fields[best]}")]
     with Progress(*columns, disable=not progress, transient=False) as bar:
         task = bar.add_task("trials", total=trials, best="")
-        from optuna.trial import TrialState
-
         store = storage(db)
         sid = store.get_study_id_from_name(STUDY)  # counts and the best value only: no trial is loaded
         while True:
@@ -150,10 +147,6 @@ def _worker(job: Job, db: str, trials: int, index: int, errors: Any) -> None:
     """One worker process: rebuild the job, share the study, stop at `trials` completed trials."""
     os.environ.setdefault("OMP_NUM_THREADS", "1")
     try:
-        import optuna
-        from optuna.study import MaxTrialsCallback
-        from optuna.trial import TrialState
-
         # ERROR: Ctrl-C fails the running trial, and Optuna's warning about it would print a traceback to the user
         optuna.logging.set_verbosity(optuna.logging.ERROR)
         prepared = prepare(job)
@@ -178,11 +171,6 @@ def _worker(job: Job, db: str, trials: int, index: int, errors: Any) -> None:
 
 def objective(trial: Any, prepared: Prepared) -> float:
     """Suggest the free parameters, simulate the script, store the counts; prune a refused candidate."""
-    import optuna
-
-    from gwtool.calibrate.parameters import InvalidCandidate
-    from gwtool.calibrate.report import stats_to_json
-
     values = {p.path: trial.suggest_float(p.path, p.low, p.high, log=p.log)
               for p in prepared.calibration.parameters}
     try:

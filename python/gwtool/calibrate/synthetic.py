@@ -13,6 +13,7 @@ from typing import Any, Sequence
 import numpy as np
 
 from gwtool.calibrate.evaluate import BackendFactory, replay, setup_backend
+from gwtool.robot.log import LogMeta, RobotLogWriter
 from gwtool.stats.motion import COMMANDS
 
 
@@ -26,8 +27,6 @@ def write_simulated_log(path: str | Path, phantom: Any, setup: Any, commands: li
                         deadband_px: float = 1.0, factory: BackendFactory = setup_backend,
                         advance_mm: float = 0.4, rotate_deg: float = 33.0) -> Path:
     """Run `commands` on the simulator built from `setup` and log them as a robot would (LOG.csv + LOG.json)."""
-    from gwtool.robot.log import LogMeta, RobotLogWriter
-
     backend = factory(phantom, setup)
     try:
         tips, _ = replay(backend, commands, advance_mm, rotate_deg)

@@ -15,9 +15,12 @@ from pathlib import Path
 
 import numpy as np
 
+from gwtool.env.config import EnvConfig
 from gwtool.errors import GwtoolError
+from gwtool.robot.log import read_log
 from gwtool.runs import Trajectory
-from gwtool.stats.motion import ALL_ZONES, COMMANDS, MotionStats
+from gwtool.stats.motion import ALL_ZONES, COMMANDS, MotionStats, WAIT_BINS
+from gwtool.stats.motion_file import read_motion_file
 
 
 @dataclass(frozen=True)
@@ -71,8 +74,6 @@ def load_target(path: str | Path, model: str | None = None) -> Target:
 
 
 def _from_log(path: Path) -> Target:
-    from gwtool.robot.log import read_log
-
     log = read_log(path)
     meta = log.meta
     episodes = [e for e in log.episodes() if len(e.actions)]
@@ -91,9 +92,6 @@ def _from_log(path: Path) -> Target:
 
 
 def _from_motion_file(path: Path, model: str | None) -> Target:
-    from gwtool.env.config import EnvConfig
-    from gwtool.stats.motion_file import read_motion_file
-
     f = read_motion_file(path)
     models = f.models()
     if model is None:
@@ -104,8 +102,6 @@ def _from_motion_file(path: Path, model: str | None) -> Target:
         raise GwtoolError(f"no model {model!r} in the file (it has: {', '.join(models)})", path)
     stats = f.stats(model)
     if not stats.waits:
-        from gwtool.stats.motion import WAIT_BINS
-
         stats.waits = {c: np.zeros(len(WAIT_BINS), np.int64) for c in COMMANDS}
     env = EnvConfig()
     return Target(stats=stats, path=path, kind="motion-file", mm_per_px=f.mm_per_px, deadband_px=f.deadband_px,

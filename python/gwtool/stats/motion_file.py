@@ -28,6 +28,7 @@ from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from gwtool.errors import GwtoolError
 from gwtool.stats.motion import COMMANDS, DISPLACEMENT_BINS, WAIT_BINS, MotionStats
+from gwtool.yamlio import read_text, validate
 
 FORMAT = "gwtool-motion"
 VERSION = 1
@@ -139,8 +140,6 @@ def to_json(stats: dict[str, MotionStats], deadband: float, camera_mm_per_px: fl
 
 def read_motion_file(path: str | Path) -> MotionFile:
     """Read and validate a motion-statistics JSON; GwtoolError naming the file and the field otherwise."""
-    from gwtool.yamlio import read_text, validate
-
     path = Path(path)
     text = read_text(path, max_bytes=MAX_BYTES)  # bounded, UTF-8; errors name the file
     try:
