@@ -32,8 +32,8 @@ from cpu import cpu_info  # noqa: E402
 
 from gwtool.env import GuidewireEnv  # noqa: E402
 from gwtool.phantom.cache import load_cached as load_phantom  # noqa: E402
-from gwtool.stats.motion import DISPLACEMENT_BINS, MotionStats  # noqa: E402
-from gwtool.stats.trajectories import COMMANDS, Trajectory  # noqa: E402
+from gwtool.runs.trajectories import Trajectory  # noqa: E402
+from gwtool.stats.motion import COMMANDS, DISPLACEMENT_BINS, MotionStats  # noqa: E402
 
 MIX = (0.80, 0.05, 0.15)  # forward, backward, rotate
 MODELS = {"distal": {"length_mm": 200.0}, "whole": {}}
