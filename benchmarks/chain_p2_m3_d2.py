@@ -16,7 +16,7 @@ import argparse
 import time
 from pathlib import Path
 
-from learn_proximal import _cpu_model  # benchmarks/ is on sys.path when run as a script
+from cpu import cpu_info  # benchmarks/ is on sys.path when run as a script
 
 STAGES = ("P2", "M3", "D2")
 PAPER = {"P2": 188, "M3": 212, "D2": 646}
@@ -54,7 +54,7 @@ def main() -> None:
     parser.add_argument("--no-progress", action="store_true")
     args = parser.parse_args()
 
-    print(f"cpu: {_cpu_model()}")
+    print(f"cpu: {cpu_info().describe()}")
     t0 = time.perf_counter()
     if not args.analyse:
         from gwtool.experiment.runner import run_experiment
