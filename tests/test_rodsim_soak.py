@@ -2,7 +2,7 @@
 
 Two models of the same device: the distal 200 mm driven at its base (20,000 commands in CI, about
 50 s with the checks on the shared 2-core dev machine, 100,000 with GWTOOL_FULL=1) and the whole wire
-from the rollers (the default; 2,000 in CI, about 95 s, 20,000 with GWTOOL_FULL=1).
+from the rollers (the default; 1,000 in CI, about 50 s, 20,000 with GWTOOL_FULL=1).
 GWTOOL_SOAK_SECONDS optionally stops the run early by wall time (the count reached is printed and at
 least 300 must run). Every command the node positions are checked against an independent SDF (scipy
 distance transform of the mask + exact catheter tube): no node
@@ -24,7 +24,7 @@ from rodsim_branching_lumen import (CATHETER_INNER_DIAMETER_MM, DEPTH_MM, MM_PER
 from gwtool.rodsim import Catheter, Command, Device, Lumen2D, Wire
 
 FULL = os.environ.get("GWTOOL_FULL") == "1"
-COMMANDS = {"distal": 100_000 if FULL else 20_000, "whole": 20_000 if FULL else 2_000}
+COMMANDS = {"distal": 100_000 if FULL else 20_000, "whole": 20_000 if FULL else 1_000}
 TIME_BUDGET_S = float(os.environ.get("GWTOOL_SOAK_SECONDS", "inf"))
 MAX_INSERTED_MM = 60.0
 

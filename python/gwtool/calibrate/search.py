@@ -146,6 +146,13 @@ def _watch(db: Path, procs: list, trials: int, errors: Any, progress: bool) -> N
 def _worker(job: Job, db: str, trials: int, index: int, errors: Any) -> None:
     """One worker process: rebuild the job, share the study, stop at `trials` completed trials."""
     os.environ.setdefault("OMP_NUM_THREADS", "1")
+    interrupted = []
+
+    def on_sigint(signum: int, frame: Any) -> None:
+        interrupted.append(signum)
+        raise KeyboardInterrupt
+
+    signal.signal(signal.SIGINT, on_sigint)
     try:
         # ERROR: Ctrl-C fails the running trial, and Optuna's warning about it would print a traceback to the user
         optuna.logging.set_verbosity(optuna.logging.ERROR)
@@ -166,7 +173,10 @@ def _worker(job: Job, db: str, trials: int, index: int, errors: Any) -> None:
     except GwtoolError as exc:
         errors.put(str(exc))
     except Exception as exc:  # noqa: BLE001 - reported by the parent on one line
-        errors.put(f"calibration worker {index} failed: {type(exc).__name__}: {exc}")
+        # A Ctrl-C that lands while Optuna records a finished trial makes its clean-up fail ("Cannot tell
+        # a COMPLETE trial"): the trial is stored, the worker was stopped, and that is not an error.
+        if not interrupted:
+            errors.put(f"calibration worker {index} failed: {type(exc).__name__}: {exc}")
 
 
 def objective(trial: Any, prepared: Prepared) -> float:
