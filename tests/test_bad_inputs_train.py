@@ -105,6 +105,9 @@ def wrong_shape(weights):
     return weights
 
 
+# the bench set-up with a NaN in the catheter's first bend direction
+SETUP_NAN = (Path(__file__).resolve().parents[1] / "python/gwtool/rodsim/setups/bench_jl35.yaml").read_text().replace(
+    "toward: [0.0, 0.0, 1.0]", "toward: [.nan, 0.0, 1.0]", 1)
 TRAIN = ["train", "--config", "c.yaml", "--out", "r", "--no-progress"]
 RESUME = ["train", "--out", "r", "--resume", "--no-progress"]
 EVAL = ["eval", "m.pt", "--stage", "proximal", "--episodes", "1", "--out", "ev", "--no-progress"]
@@ -167,6 +170,14 @@ TABLE = [
         files(c_yaml=TOY.replace("hidden: 32", "hidden: 10000000000"))),
     Bad("batch-beyond-memory", TRAIN, "c.yaml: invalid field agent: batch_size 10000000000 needs about",
         files(c_yaml=TOY.replace("batch_size: 8", "batch_size: 10000000000"))),
+    Bad("wire-travel-beyond-bound", TRAIN,
+        "c.yaml: invalid field env.wire: invalid WireConfig: travel_mm must be in [1, 2000], got 1000000000.0",
+        files(c_yaml="env: {wire: {travel_mm: 1.0e9}}\n")),
+    Bad("wire-settle-commands-beyond-bound", TRAIN,
+        "c.yaml: invalid field env.wire: invalid WireConfig: settle_commands must be a whole number in [0, 100]",
+        files(c_yaml="env: {wire: {settle_commands: 100000000}}\n")),
+    Bad("setup-nan-direction", TRAIN, "setup: s.yaml: line 41: invalid field catheter.segments.1.arc.toward.0: Input should be a finite number",
+        files(c_yaml="env: {setup: s.yaml}\n", s_yaml=SETUP_NAN)),
     Bad("wra-nan-in-config", TRAIN, "c.yaml: invalid field fill.wra: must be three non-negative probabilities",
         files(c_yaml=TOY + "fill: {steps: 40, wra: [.nan, 0, 1]}\n")),
     # options

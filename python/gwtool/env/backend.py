@@ -77,14 +77,14 @@ class SimBackend:
             approach = np.hstack([approach, np.zeros((len(approach), 1))])
             up = np.array([0.0, 0.0, 1.0])  # out of the phantom's plane, towards the camera
         inner = float(st.catheter.inner_diameter_mm or ph.catheter_inner_diameter_mm)
-        if wire is None or wire.length_mm is None:
-            # The whole wire: the set-up's catheter path, its tip at the ostium along the phantom's approach.
-            direction = approach[-1] - approach[-2]
-            path_mm = st.catheter_path_mm(approach[-1], direction, up)
-        else:
-            path_mm = approach  # the distal model lies along the phantom's straight approach
-        cath = Catheter(path_mm=path_mm, inner_diameter_mm=inner, mu_s=st.catheter.mu_s, mu_k=st.catheter.mu_k)
         try:
+            if wire is None or wire.length_mm is None:
+                # The whole wire: the set-up's catheter path, its tip at the ostium along the phantom's approach.
+                direction = approach[-1] - approach[-2]
+                path_mm = st.catheter_path_mm(approach[-1], direction, up)
+            else:
+                path_mm = approach  # the distal model lies along the phantom's straight approach
+            cath = Catheter(path_mm=path_mm, inner_diameter_mm=inner, mu_s=st.catheter.mu_s, mu_k=st.catheter.mu_k)
             self.wire = Wire(dev, lumen, cath, tip_offset_mm=0.0, seed=int(seed or 0), config=wire, drive=st.drive)
         except (ValueError, TypeError) as exc:
             raise GwtoolError(f"cannot place the wire in this phantom: {exc}", getattr(ph, "id", None)) from None

@@ -16,6 +16,7 @@ Each command is ramped over `substeps` implicit steps spanning `command_duration
 from __future__ import annotations
 
 import copy
+import math
 from collections import deque
 from dataclasses import dataclass, field
 from typing import Any
@@ -59,7 +60,7 @@ class WireConfig:
     settle_pull_mm: float = 5.0
     bend_sagitta_mm: float = 0.15
     max_edge_mm: float = 50.0
-    substeps: int = 1  # 1 measured fewer Newton iterations per command than 2 or 4
+    substeps: int = 1  # implicit steps per command
     command_duration_s: float = 0.1
     settle_commands: int = 3  # zero commands run at construction to reach equilibrium
     base_nodes: int = 2  # nodes held by the drive (plus the first edge's twist)
@@ -67,6 +68,28 @@ class WireConfig:
     stuck_ratio: float = 0.1
     fold_angle_deg: float = 120.0
     fold_window_mm: float = 30.0
+
+    def __post_init__(self) -> None:
+        # Bounds for values read from user files (a run's config.yaml): each sizes an allocation or a
+        # loop at construction (travel, edge lengths, settle commands) or a fixed-size history.
+        finite = {"tip_spacing_mm": (0.05, 50.0), "shaft_spacing_mm": (0.05, 100.0), "travel_mm": (1.0, 2000.0),
+                  "settle_pull_mm": (0.0, 50.0), "bend_sagitta_mm": (1e-4, 5.0), "max_edge_mm": (0.5, 500.0),
+                  "command_duration_s": (1e-4, 10.0), "stuck_ratio": (0.0, 1.0), "fold_angle_deg": (1.0, 180.0),
+                  "fold_window_mm": (0.1, 1000.0)}
+        ints = {"substeps": (1, 64), "settle_commands": (0, 100), "base_nodes": (1, 16), "stuck_window": (1, 64)}
+        problems = []
+        if self.length_mm is not None and not (math.isfinite(self.length_mm) and 5.0 <= self.length_mm <= 5000.0):
+            problems.append(f"length_mm must be None (the whole wire) or in [5, 5000] mm, got {self.length_mm!r}")
+        for name, (lo, hi) in finite.items():
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and lo <= v <= hi):
+                problems.append(f"{name} must be in [{lo:g}, {hi:g}], got {v!r}")
+        for name, (lo, hi) in ints.items():
+            v = getattr(self, name)
+            if not (isinstance(v, int) and lo <= v <= hi):
+                problems.append(f"{name} must be a whole number in [{lo}, {hi}], got {v!r}")
+        if problems:
+            raise ValueError("invalid WireConfig: " + "; ".join(problems))
 
 
 @dataclass
