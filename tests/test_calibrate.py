@@ -250,3 +250,23 @@ def test_interrupt_keeps_trials_and_resume_continues(tmp_path):
     st = optuna.load_study(study_name="calibrate", storage=f"sqlite:///{db}")
     starts = [t for t in st.trials if t.user_attrs.get("role") == "start"]
     assert len(starts) == 1 and starts[0].number == 0  # the same study, continued
+
+
+def test_a_study_resumes_only_with_the_same_inputs(tmp_path):
+    """The resume fingerprint covers the calibration file, its base set-up file, the log and its sidecar."""
+    from gwtool.calibrate.job import Job
+    from gwtool.rodsim.setup import SETUPS_DIR
+
+    base = (SETUPS_DIR / "bench_jl35.yaml").read_text()
+    (tmp_path / "base.yaml").write_text(base)
+    (tmp_path / "cal.yaml").write_text("setup: base.yaml\nparameters:\n  phantom.depth_mm: {low: 1.5, high: 5.0, start: 3.0}\n")
+    (tmp_path / "log.csv").write_text("episode,step,command,tip_x_px,tip_y_px\n")
+    (tmp_path / "log.json").write_text('{"mm_per_px": 0.17}')
+    job = Job(str(tmp_path / "cal.yaml"), str(tmp_path / "log.csv"))
+    first = job.fingerprint()
+    assert job.fingerprint() == first
+    (tmp_path / "log.json").write_text('{"mm_per_px": 0.2}')
+    second = job.fingerprint()
+    assert second != first
+    (tmp_path / "base.yaml").write_text(base.replace("mu_s: 0.10", "mu_s: 0.12", 1))
+    assert job.fingerprint() not in (first, second)

@@ -30,10 +30,15 @@ class Job:
     model: str | None = None
 
     def fingerprint(self) -> str:
-        """Digest of the two input files and the model: a study resumes only with the same inputs."""
+        """Digest of the inputs (calibration file, its base set-up, the target, a robot log's LOG.json
+        sidecar) and the model: a study resumes only with the same inputs."""
         h = hashlib.sha256()
         for p in (self.calibration, self.target):
             h.update(Path(p).read_bytes())
+        sidecar = Path(self.target).with_suffix(".json")
+        if Path(self.target).suffix.lower() == ".csv" and sidecar.is_file():
+            h.update(sidecar.read_bytes())
+        h.update(read_calibration(self.calibration).base.model_dump_json().encode())
         h.update(str(self.model).encode())
         return h.hexdigest()[:16]
 
