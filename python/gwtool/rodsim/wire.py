@@ -149,6 +149,10 @@ class Wire:
                 self._build_whole(device, lumen, catheter, tip_offset_mm, cfg, params, drive,
                                   x1 - m1 / float(np.clip(slope, 0.5, 2.0)))
                 self._run(-float(cfg.settle_pull_mm), 0.0)
+            if self.flags.sim_error:
+                # Episodes would start from the laid, un-pulled wire (slack in the wrong place).
+                raise ValueError("settle_pull_mm: the pull-back that sets the whole wire's start state failed "
+                                 "(the simulator rolled it back)")
         self._edge_len = np.diff(self._arc)
         self._inserted0 = self.sim.inserted_mm  # the start state counts as insertion 0
         for _ in range(cfg.settle_commands):
