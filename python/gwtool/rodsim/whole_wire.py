@@ -9,7 +9,8 @@ Discretisation (cost where it buys fidelity): the wire slides along the drive li
 distance xi from the tip visits s = s_tip0 - xi + d for every insertion d in the design range. An edge
 there must be short enough for every place it visits: in a catheter bend of radius R, sqrt(8 delta R)
 (a chord's sagitta delta, a small fraction of the wire-catheter clearance, so the coarse wire keeps
-the clearance it can move across); in the free length a quarter of it (its buckling); in the phantom
+the clearance it can move across); in the free length at most half of it (a node mid-span, the
+coarsest discretisation that can bow there); in the phantom
 the device's own spacing; straight catheter runs take long edges. Contact samples along edges that
 only ever lie in the catheter are spaced likewise (sqrt(8 delta_s R), the gap a chord between two
 samples can cut into the inner wall), and at the simulator's spacing on edges that may enter the
