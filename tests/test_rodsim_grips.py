@@ -10,6 +10,7 @@ import math
 import numpy as np
 import pytest
 
+from gwtool.polyline import arc_length
 from gwtool.rodsim import Catheter, RodDescription, Simulator, Wire
 from gwtool.rodsim import catheter_path as cp
 
@@ -20,7 +21,7 @@ E_NITINOL = 50e9
 def rod_along(path_mm: np.ndarray, spacing_mm: float, young: float = E_NITINOL, mu: float = 0.0) -> RodDescription:
     """A naturally straight round wire laid along a polyline with nodes every ~spacing_mm; bending and
     torsion from `young`, axial stiffness always the nitinol wire's (3.1e4 N, so stretch stays < 1e-4)."""
-    s = cp.arc_lengths(path_mm)
+    s = arc_length(path_mm)
     n = max(2, int(round(s[-1] / spacing_mm)) + 1)
     from gwtool.rodsim.whole_wire import points_at
 

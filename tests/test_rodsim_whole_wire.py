@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 import yaml
 
+from gwtool.polyline import arc_length
 from gwtool.rodsim import Catheter, Command, Device, Lumen2D, Wire
 from gwtool.rodsim import catheter_path as cp
 from gwtool.rodsim.setup import Setup, SetupError, list_setups
@@ -50,14 +51,14 @@ def test_presets_load_and_describe_their_catheter():
     for name in list_setups():
         st = Setup.preset(name)
         path = st.catheter.local_path()
-        assert cp.arc_lengths(path)[-1] == pytest.approx(1000.0, abs=1.0)  # a 100 cm guide
+        assert arc_length(path)[-1] == pytest.approx(1000.0, abs=1.0)  # a 100 cm guide
         assert np.allclose(path[-1], 0.0) and np.allclose(path[-1] - path[-2], [np.linalg.norm(path[-1] - path[-2]), 0, 0])
     assert math.degrees(cp.total_turning(Setup.default().catheter.local_path())) > 180.0
 
 
 def test_arcs_have_their_radius_length_and_turning_and_placement_keeps_them():
     local = cp.build_local([cp.Straight(10.0), cp.Arc(20.0, 90.0, (0.0, 0.0, 1.0)), cp.Straight(5.0)])
-    assert cp.arc_lengths(local)[-1] == pytest.approx(15.0 + 20.0 * math.pi / 2, rel=1e-3)
+    assert arc_length(local)[-1] == pytest.approx(15.0 + 20.0 * math.pi / 2, rel=1e-3)
     assert cp.total_turning(local) == pytest.approx(math.pi / 2, rel=1e-9)
     assert 1.0 / cp.curvature(local).max() == pytest.approx(20.0, rel=1e-3)
     # Walking back from the tip the path turns up (+z): the hub lies 20 mm up, 10 + 20 mm back.

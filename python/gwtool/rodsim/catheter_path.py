@@ -110,11 +110,6 @@ def place(local: np.ndarray, ostium_mm: Sequence[float], direction: Sequence[flo
     return np.asarray(local, dtype=float) @ rot.T + np.asarray(ostium_mm, dtype=float)
 
 
-def arc_lengths(path_mm: np.ndarray) -> np.ndarray:
-    """Cumulative arc length at each polyline point [mm]."""
-    return np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(path_mm, axis=0), axis=1))]
-
-
 def curvature(path_mm: np.ndarray) -> np.ndarray:
     """Curvature [1/mm] at each polyline point: the turning angle there over the shorter adjacent segment
     (0 at the ends), exact for a sampled circular arc."""

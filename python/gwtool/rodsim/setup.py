@@ -17,6 +17,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Discriminator, Field, Tag, model_validator
 
 from gwtool.errors import GwtoolError
+from gwtool.polyline import arc_length
 from gwtool.rodsim import catheter_path as cp
 
 SETUPS_DIR = Path(__file__).with_name("setups")
@@ -79,7 +80,7 @@ class CatheterSpec(_Model):
         if (self.segments is None) == (self.points_mm is None):
             raise ValueError("give the catheter path as either segments or points_mm")
         local = self.local_path()
-        if cp.arc_lengths(local)[-1] > MAX_PATH_MM:
+        if arc_length(local)[-1] > MAX_PATH_MM:
             raise ValueError(f"the catheter path is longer than {MAX_PATH_MM:g} mm")
         if self.points_mm is not None:
             seg = np.linalg.norm(np.diff(local, axis=0), axis=1)

@@ -25,6 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import ndimage
 
+from gwtool.polyline import arc_length
 from gwtool.rodsim import catheter_path as cp
 
 GRID_MM = 0.5  # resolution of the spacing requirement along the drive line
@@ -56,7 +57,7 @@ class DriveLine:
 
     @property
     def s(self) -> np.ndarray:
-        return cp.arc_lengths(self.path_mm)
+        return arc_length(self.path_mm)
 
     def point(self, s_mm: float | np.ndarray) -> np.ndarray:
         """Points at arc lengths (extrapolated straight beyond both ends)."""
@@ -102,7 +103,7 @@ def drive_line(catheter_path_mm: np.ndarray, free_length_mm: float, tail_mm: flo
     tail = rollers - d * tail_mm
     path = np.vstack([tail, rollers, p])
     s_valve = tail_mm + free_length_mm
-    return DriveLine(path_mm=path, s_rollers=tail_mm, s_valve=s_valve, s_tip=s_valve + cp.arc_lengths(p)[-1],
+    return DriveLine(path_mm=path, s_rollers=tail_mm, s_valve=s_valve, s_tip=s_valve + arc_length(p)[-1],
                      support_radius_mm=0.5 * support_diameter_mm, catheter_radius_mm=0.5 * catheter_inner_diameter_mm)
 
 
