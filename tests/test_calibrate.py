@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import subprocess_env
 
 from gwtool.calibrate.loss import Row, tv_distance, weighted_tv
 from gwtool.calibrate.parameters import InvalidCandidate, apply_values, field_at
@@ -218,7 +219,7 @@ def test_interrupt_keeps_trials_and_resume_continues(tmp_path):
     import optuna
 
     log, cal = _recovery_case(tmp_path, {}, {"phantom.depth_mm": (1.5, 5.0, 3.0)}, 1, 20)
-    env = {**os.environ, "PYTHONPATH": str(Path(__file__).parents[1] / "python"), "COLUMNS": "200"}
+    env = subprocess_env(COLUMNS="200")  # the gwtool this session imported (a wheel in CI, a dev tree here)
     argv = [sys.executable, "-m", "gwtool", "calibrate", str(log), "--params", str(cal), "-o", str(tmp_path / "out"),
             "--trials", "8", "--workers", "2"]
     proc = subprocess.Popen(argv, env=env, start_new_session=True, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
@@ -237,6 +238,7 @@ def test_interrupt_keeps_trials_and_resume_continues(tmp_path):
     deadline = time.time() + 300
     while done() < 2 and time.time() < deadline and proc.poll() is None:
         time.sleep(0.5)
+    assert proc.poll() is None, proc.communicate()[1][-2000:]  # still running when two trials are in
     os.killpg(proc.pid, signal.SIGINT)
     out, err = proc.communicate(timeout=120)
     kept = done()
