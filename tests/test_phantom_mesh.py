@@ -43,21 +43,55 @@ def test_centrelines_and_radii_of_a_known_tube_tree(stl):
     _check_tree(mesh_tube_tree(path), truth)
 
 
-@pytest.mark.parametrize("suffix,open_end", [(".stl", True), (".obj", False), (".vtk", False)])
+def _write_vtp(path, mesh) -> None:
+    """VTK XML PolyData of a trimesh, written by vtk's own writer (the format ParaView and vmtk save)."""
+    vtk = pytest.importorskip("vtk")
+    from vtk.util.numpy_support import numpy_to_vtk, numpy_to_vtkIdTypeArray
+
+    pts = vtk.vtkPoints()
+    pts.SetData(numpy_to_vtk(np.ascontiguousarray(mesh.vertices, dtype=np.float64), deep=True))
+    faces = np.asarray(mesh.faces, dtype=np.int64)
+    cells = vtk.vtkCellArray()
+    cells.SetData(numpy_to_vtkIdTypeArray(np.arange(0, 3 * len(faces) + 1, 3, dtype=np.int64), deep=True),
+                  numpy_to_vtkIdTypeArray(faces.ravel(), deep=True))
+    poly = vtk.vtkPolyData()
+    poly.SetPoints(pts)
+    poly.SetPolys(cells)
+    w = vtk.vtkXMLPolyDataWriter()
+    w.SetFileName(str(path))
+    w.SetInputData(poly)
+    assert w.Write() == 1
+
+
+@pytest.mark.parametrize("suffix,open_end", [(".stl", True), (".obj", False), (".vtk", False), (".vtp", False)])
 def test_open_inlet_and_other_formats(tmp_path, stl, suffix, open_end):
     path = tmp_path / f"tree{suffix}"
-    if suffix == ".vtk":  # legacy VTK through meshio
+    if suffix in (".vtk", ".vtp"):  # legacy VTK through meshio, VTK XML PolyData through vtk
         import meshio
         import trimesh
 
         m = trimesh.load(stl[0], force="mesh")
-        meshio.write(path, meshio.Mesh(m.vertices, [("triangle", m.faces)]))
+        if suffix == ".vtk":
+            meshio.write(path, meshio.Mesh(m.vertices, [("triangle", m.faces)]))
+        else:
+            _write_vtp(path, m)
         truth = stl[1]
     else:
         truth = write_tree_mesh(path, open_end=open_end)
     tt = mesh_tube_tree(path)
     _check_tree(tt, truth)
     assert any("capped" in n for n in tt.notes) == open_end
+
+
+def test_unreadable_vtp_is_one_line_naming_the_file(tmp_path):
+    pytest.importorskip("vtk")
+    from gwtool.errors import GwtoolError
+
+    bad = tmp_path / "broken.vtp"
+    bad.write_text("<VTKFile type='PolyData'><PolyData><Piece NumberOfPoints='0'")
+    with pytest.raises(GwtoolError) as exc:
+        mesh_tube_tree(bad)
+    assert "broken.vtp" in str(exc.value) and "malformed" in str(exc.value) and "\n" not in str(exc.value)
 
 
 def test_given_entry_turns_the_tree_around(stl):

@@ -85,12 +85,24 @@ def _read_vtp(path: Path):
         from vtk.util.numpy_support import vtk_to_numpy
     except ImportError:
         raise GwtoolError("reading .vtp needs the vtk package (pip install vtk), or save the model as .stl", path) from None
-    reader = vtk.vtkXMLPolyDataReader()
-    reader.SetFileName(str(path))
-    tri = vtk.vtkTriangleFilter()
-    tri.SetInputConnection(reader.GetOutputPort())
-    tri.Update()
+    # vtk reports a malformed file on stderr and returns an empty output: its messages go to a string
+    # window instead, and an ERROR there becomes this reader's one-line error.
+    window, verbosity = vtk.vtkOutputWindow.GetInstance(), vtk.vtkLogger.GetCurrentVerbosityCutoff()
+    captured = vtk.vtkStringOutputWindow()
+    vtk.vtkOutputWindow.SetInstance(captured)
+    vtk.vtkLogger.SetStderrVerbosity(vtk.vtkLogger.VERBOSITY_OFF)
+    try:
+        reader = vtk.vtkXMLPolyDataReader()
+        reader.SetFileName(str(path))
+        tri = vtk.vtkTriangleFilter()
+        tri.SetInputConnection(reader.GetOutputPort())
+        tri.Update()
+    finally:
+        vtk.vtkOutputWindow.SetInstance(window)
+        vtk.vtkLogger.SetStderrVerbosity(verbosity)
     poly = tri.GetOutput()
+    if "ERROR" in captured.GetOutput():
+        raise GwtoolError("cannot read the surface model (malformed VTK XML PolyData)", path)
     if poly.GetNumberOfPoints() == 0:
         raise GwtoolError("surface model has no triangles", path)
     faces = vtk_to_numpy(poly.GetPolys().GetConnectivityArray()).reshape(-1, 3)
