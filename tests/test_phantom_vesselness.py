@@ -133,3 +133,40 @@ def test_vesselness_method_on_rendered_images_of_known_geometry(tmp_path, kind, 
         idx = np.argmin(np.linalg.norm(d["polyline"][keep][:, None] - tv.points_mm[None, ::20], axis=2), axis=1)
         err = d["radii"][keep] - tv.diameter_mm[::20][idx] / 2
         assert np.abs(np.median(err)) <= 1.0, (kind, u, v, np.median(err))
+
+
+def _noisy_dim_corner(cov: np.ndarray, noise: float, seed: int) -> np.ndarray:
+    """Dark vessels (35 % contrast) under light falling to 20 % toward one corner, blur 2.5 px, white noise."""
+    h, w = cov.shape
+    yy, xx = np.mgrid[0:h, 0:w] / max(h, w)
+    img = 0.8 * (1.0 - 0.35 * cov.astype(np.float32)) * (1.0 - 0.8 * np.clip(0.6 * xx + 0.8 * yy, 0, 1.4) / 1.4)
+    img = cv2.GaussianBlur(img.astype(np.float32), (0, 0), 2.5) + np.random.default_rng(seed).normal(0, noise, (h, w))
+    return np.clip(img, 0, 1).astype(np.float32)
+
+
+@pytest.mark.parametrize("noise", [0.01, 0.12])
+def test_dark_vessels_under_a_dim_noisy_corner(noise):
+    """A dim corner amplifies the relative noise 5x: the polarity, centrelines and lumen follow the local noise.
+
+    Before, `--polarity auto` chose bright (the corner's noise outvoted the vessels) and the import
+    failed. At low noise the lumen's half-width is within 0.4 px of the truth.
+    """
+    from gwtool.phantom.segment import SegmentParams, segment_lumen
+
+    tree = sample_tree(_specs(), step_mm=0.05)
+    cov = coverage_from_supersampled(rasterise(tree, (340, 340), 1.0, 4), 4)
+    entry = tuple(float(v) for v in tree["main"].points_mm[0])
+    seg = segment_lumen(_noisy_dim_corner(cov, noise, seed=3), entry_px=entry, params=SegmentParams(method="vesselness"))
+    assert seg.polarity == "dark"
+    gt = cov >= 0.5
+    inter = (seg.mask & gt).sum()
+    precision, recall = inter / seg.mask.sum(), inter / gt.sum()
+    assert precision > (0.85 if noise < 0.05 else 0.6), precision
+    assert recall > (0.85 if noise < 0.05 else 0.3), recall
+    if noise < 0.05:  # the lumen's half-width along the true centreline, against the truth's
+        from scipy import ndimage as ndi
+        from skimage.morphology import skeletonize
+
+        skel = skeletonize(gt)
+        half_width = np.median(ndi.distance_transform_edt(seg.mask)[skel])
+        assert abs(half_width - np.median(ndi.distance_transform_edt(gt)[skel])) < 0.4, half_width

@@ -19,6 +19,7 @@ from gwtool.errors import GwtoolError
 from gwtool.phantom.fov import extend_outside, field_of_view, wide_blur
 from gwtool.phantom.segmentation import SegmentParams, keep_entry_tree
 from gwtool.phantom.vesselness import (
+    NOISE_PER_SIGMA,
     SIGMA_PER_RADIUS,
     VesselnessParams,
     centrelines,
@@ -63,7 +64,10 @@ def _shrink(x: np.ndarray, f: float) -> np.ndarray:
 
 def pick_channel_and_polarity(channels: dict[str, np.ndarray], fov: np.ndarray | None, p: VesselnessParams,
                               polarity: str) -> tuple[str, str]:
-    """The channel and polarity whose vesselness has the highest 99.5 % level (on a small copy)."""
+    """The channel and polarity whose significant vesselness has the highest 99.5 % level (on a small copy).
+
+    Significant: above the seed level over the local noise; a dim corner's amplified noise would
+    otherwise outvote the vessels in a noisy, unevenly lit image."""
     f = max(1.0, max(next(iter(channels.values())).shape) / PICK_SIDE)
     lo, hi = p.radius_px
     small_p = VesselnessParams(radius_px=(max(1.0, lo / f), max(1.5, hi / f)), scale_ratio=2.0)
@@ -71,28 +75,51 @@ def pick_channel_and_polarity(channels: dict[str, np.ndarray], fov: np.ndarray |
     for name, ch in channels.items():
         small = _shrink(ch, f)
         fs = None if fov is None else cv2.resize(fov.astype(np.uint8), small.shape[::-1], interpolation=cv2.INTER_NEAREST) > 0
-        rid = ridge_responses(relative_contrast(small, fs), small_p)
+        n = relative_contrast(small, fs)
+        rid = ridge_responses(n, small_p)
         where = np.ones(small.shape, bool) if fs is None else fs
+        noise = np.maximum(noise_level(n, where), 1e-6)
         for pol in ("dark", "bright") if polarity == "auto" else (polarity,):
-            level = float(np.percentile(rid[pol].response[where], 99.5))
+            r = rid[pol].response
+            significant = r >= small_p.high_snr * NOISE_PER_SIGMA * noise / scales(small_p)[rid[pol].scale_index]
+            level = float(np.percentile(np.where(significant, r, 0.0)[where], 99.5))
             if best is None or level > best[0]:
                 best = (level, name, pol)
     return best[1], best[2]
 
 
-def lumen_from_centrelines(s: np.ndarray, cl: np.ndarray, radius_of_cl: np.ndarray, where: np.ndarray) -> np.ndarray:
+def lumen_from_centrelines(s: np.ndarray, cl: np.ndarray, radius_of_cl: np.ndarray, where: np.ndarray,
+                           noise: np.ndarray) -> np.ndarray:
     """Pixels within reach of a centreline whose contrast is at least half that of their nearest centreline point.
 
-    Centreline pixels at under half the contrast of the strongest centreline within a few radii are
-    dropped first: the ridge running on past a vessel's end, and noise ridges touching a vessel.
+    `s` is the contrast, positive in vessels and clipped at 0 (the background's halo of the
+    illumination estimate then stays 0). It is read at a smoothing of 0.25 r for a vessel of radius
+    r: a box profile blurred by a Gaussian of sigma 0.25 r keeps its half-maximum at r (the centre
+    still reaches erf(2.83) = 100 % of the plateau; more smoothing would widen vessels the camera
+    already blurred), while white noise of std e falls to e / (2 sqrt(pi) 0.25 r), so wide vessels
+    in noisy images stay whole. Centreline pixels are dropped first where their contrast is under 3
+    such noise levels, or under half that of the strongest centreline within a few radii (the ridge
+    running on past a vessel's end, noise ridges touching it).
     """
-    s1 = cv2.GaussianBlur(s, (0, 0), 0.7)
+    radii = np.unique(radius_of_cl[cl]) if cl.any() else np.array([1.0])
+    sig = {float(r): max(0.7, 0.25 * float(r)) for r in radii}
+    blurred = {r: cv2.GaussianBlur(s, (0, 0), sg) for r, sg in sig.items()}
+    r_map = np.where(cl, radius_of_cl, 0.0)
+    s_cl = np.zeros_like(s)
+    for r, b in blurred.items():
+        at = cl & (r_map == r)
+        s_cl[at] = np.where(b[at] >= 3.0 * noise[at] / (2.0 * np.sqrt(np.pi) * sig[r]), b[at], 0.0)
+    cl = cl & (s_cl > 0)
     reach = int(np.ceil(2.0 * float(radius_of_cl[cl].max(initial=1.0)))) + 1
-    strongest = ndi.maximum_filter(np.where(cl, s1, 0.0), size=2 * reach + 1)
-    cl = cl & (s1 >= 0.5 * strongest)
+    strongest = ndi.maximum_filter(s_cl, size=2 * reach + 1)
+    cl = cl & (s_cl >= 0.5 * strongest)
     dist, (iy, ix) = ndi.distance_transform_edt(~cl, return_indices=True)
-    c_loc = s1[iy, ix]
-    mask = (s1 >= 0.5 * c_loc) & (c_loc > 0) & (dist <= 2.0 * radius_of_cl[iy, ix] + 2.0) & where
+    c_loc, r_loc = s_cl[iy, ix], r_map[iy, ix]
+    s_here = np.zeros_like(s)
+    for r, b in blurred.items():
+        at = r_loc == r
+        s_here[at] = b[at]
+    mask = (s_here >= 0.5 * c_loc) & (c_loc > 0) & (dist <= 2.0 * r_loc + 2.0) & where
     labels, _ = ndi.label(mask, structure=np.ones((3, 3), bool))
     keep = np.unique(labels[cl & mask])
     return np.isin(labels, keep[keep > 0])
@@ -112,12 +139,12 @@ def segment_vessels(image: np.ndarray, entry_px=None, params=None, path: object 
     n = relative_contrast(channels[channel], fov)
     where = np.ones(n.shape, bool) if fov is None else fov
     rid = ridge_responses(n, vp)[polarity]
-    cl = remove_small_objects(centrelines(rid, vp, where, noise_level(n, where)), max_size=5, connectivity=2)
+    noise = noise_level(n, where)
+    cl = remove_small_objects(centrelines(rid, vp, where, noise), max_size=5, connectivity=2)
     if not cl.any():
         raise GwtoolError(f"vesselness step found no {polarity} vessel-like structure; {HINT}", path)
-    s = np.clip(-n if polarity == "dark" else n, 0.0, None)
     radius = (scales(vp) / SIGMA_PER_RADIUS)[rid.scale_index]
-    mask = lumen_from_centrelines(s, cl, radius, where)
+    mask = lumen_from_centrelines(np.clip(-n if polarity == "dark" else n, 0.0, None), cl, radius, where, noise)
     mask = ndi.binary_opening(mask, structure=np.ones((3, 3), bool))
     mask = remove_small_objects(mask, max_size=sp.min_object_px)
     mask = remove_small_holes(mask, max_size=max(64, int(sp.max_hole_frac * mask.size)))

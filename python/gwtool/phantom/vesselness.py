@@ -20,6 +20,8 @@ import numpy as np
 from scipy import ndimage as ndi
 from skimage.feature import hessian_matrix
 
+from gwtool.phantom.fov import wide_blur
+
 SIGMA_PER_RADIUS = 0.8  # scale of the strongest response to a tube of radius r (box-like profile)
 RESPONSE_PER_CONTRAST = 0.48  # normalised Hessian response of a matched tube per unit contrast
 NOISE_PER_SIGMA = 0.4  # rms of the normalised Hessian of white noise of unit std, times sigma
@@ -95,13 +97,25 @@ def ridge_responses(n: np.ndarray, p: VesselnessParams) -> dict[str, Ridges]:
     return out
 
 
-def noise_level(n: np.ndarray, where: np.ndarray) -> float:
-    """Robust std of the pixel noise of `n` (median absolute deviation from a 3x3 median)."""
-    res = n - cv2.medianBlur(n.astype(np.float32), 3)
-    return float(1.4826 * np.median(np.abs(res[where]))) if where.any() else 0.0
+def noise_level(n: np.ndarray, where: np.ndarray) -> np.ndarray:
+    """Local robust std of the pixel noise of `n` (median absolute deviation from a 3x3 median, in windows).
+
+    Relative contrast divides by the illumination, so a dim corner of an unevenly lit image is
+    noisier than its bright centre: the noise is measured locally (Gaussian-weighted windows of a
+    tenth of the image side) and never below a tenth of its global level.
+    """
+    res = np.abs(n - cv2.medianBlur(n.astype(np.float32), 3)).astype(np.float32)
+    if not where.any():
+        return np.zeros_like(res)
+    glob = float(1.4826 * np.median(res[where]))
+    # the median of |res| is ~0.674 of its mean for Gaussian noise: mean-based windows, rescaled
+    w = where.astype(np.float32)
+    side = max(n.shape) / 10.0
+    local = wide_blur(res * w, side) / np.maximum(wide_blur(w, side), 1e-6)
+    return np.maximum(1.4826 * 0.6745 / 0.7979 * local, 0.1 * glob).astype(np.float32)
 
 
-def centrelines(rid: Ridges, p: VesselnessParams, where: np.ndarray, noise: float) -> np.ndarray:
+def centrelines(rid: Ridges, p: VesselnessParams, where: np.ndarray, noise: np.ndarray) -> np.ndarray:
     """Ridge pixels of the response kept by hysteresis (8-connected ridges holding a seed)."""
     h, w = rid.response.shape
     R = rid.response * where
