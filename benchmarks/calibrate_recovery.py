@@ -6,7 +6,8 @@ Known values: channel depth 2.2 mm (the phantom's own is 3 mm) and a roller norm
 the partial-slip range of the bench_jl35 rollers (mu_s 0.25: they slip above 0.45 N of push). The fit
 starts at 3.0 mm and 2.6 N. Prints the fitted values beside the truth, the count-weighted TV before
 and after, and last `tv_before=... tv_after=... param_error_max=... trials=... wall_min=...` where
-param_error_max is the largest error as a fraction of its search range.
+param_error_max is the largest error as a fraction of its search range (recovered: <= 0.10, and TV
+after under a fifth of TV before).
 Run with `nice python benchmarks/calibrate_recovery.py [--episodes 4 --steps 150 --trials 60 --workers 2]`.
 """
 
@@ -22,6 +23,7 @@ from pathlib import Path
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
+TOLERANCE = 0.10  # recovered: every parameter within 10 % of its search range, and TV after < TV before / 5
 TRUTH = {"phantom.depth_mm": 2.2, "drive.rollers.normal_force_n": 1.8}
 FREE = {"phantom.depth_mm": (1.5, 5.0, 3.0), "drive.rollers.normal_force_n": (1.0, 4.0, 2.6)}
 
@@ -66,6 +68,8 @@ def main() -> None:
               f"(error {err:.3g}, {100 * err / (hi - lo):.1f} % of the range)")
     print(f"loss {rep['loss']['before']:.4f} -> {rep['loss']['after']:.4f}; trials {rep['trials']}; "
           f"report {res.out / 'report.md'}")
+    ok = max(errors) <= TOLERANCE and rep["tv"]["after"] < rep["tv"]["before"] / 5
+    print(f"recovered within {100 * TOLERANCE:.0f} % of each range: {'yes' if ok else 'NO'}")
     print(f"tv_before={rep['tv']['before']:.4f} tv_after={rep['tv']['after']:.4f} "
           f"param_error_max={max(errors):.4f} trials={rep['trials']['completed']} wall_min={wall / 60:.2f}")
 
