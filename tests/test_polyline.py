@@ -17,6 +17,21 @@ def test_arc_length_and_points_at():
                                [[0, 0], [1.5, 0], [3, 2], [3, 4], [3, 4]])  # clamped beyond the end
 
 
+def test_points_at_extrapolated_is_the_one_used_by_the_catheter_and_the_drive_line():
+    """Straight on beyond both ends along the end segments; the catheter and the whole wire's drive line
+    lay the wire through this one definition."""
+    from gwtool.rodsim import Catheter
+    from gwtool.rodsim.whole_wire import DriveLine
+
+    s = [-2.0, 1.5, 5.0, 9.0]
+    want = [[-2, 0], [1.5, 0], [3, 2], [3, 6]]
+    np.testing.assert_allclose(points_at(L_SHAPE, s, extrapolate=True), want)
+    path3 = np.column_stack([L_SHAPE, np.zeros(3)])
+    np.testing.assert_allclose(Catheter(path3).points_at(np.array(s))[:, :2], want)
+    line = DriveLine(path3, 0.0, 1.0, 7.0, 1.0, 0.9)
+    np.testing.assert_allclose(line.point(s)[:, :2], want)
+
+
 def test_resample_even_keeps_both_ends_and_spaces_evenly():
     p = resample_even(L_SHAPE, 1.0)
     assert len(p) == 8 and np.allclose(p[0], L_SHAPE[0]) and np.allclose(p[-1], L_SHAPE[-1])

@@ -10,7 +10,7 @@ import math
 import numpy as np
 import pytest
 
-from gwtool.polyline import arc_length
+from gwtool.polyline import arc_length, points_at
 from gwtool.rodsim import Catheter, RodDescription, Simulator, Wire
 from gwtool.rodsim import catheter_path as cp
 
@@ -23,8 +23,6 @@ def rod_along(path_mm: np.ndarray, spacing_mm: float, young: float = E_NITINOL, 
     torsion from `young`, axial stiffness always the nitinol wire's (3.1e4 N, so stretch stays < 1e-4)."""
     s = arc_length(path_mm)
     n = max(2, int(round(s[-1] / spacing_mm)) + 1)
-    from gwtool.rodsim.whole_wire import points_at
-
     x = points_at(path_mm, np.linspace(0.0, s[-1], n))
     d = RodDescription.from_material(x, R_WIRE, young, 0.33, 6450.0, mu_s=mu, mu_k=mu, straight_rest=True)
     d.EA = np.full(d.n_edges, E_NITINOL * math.pi * (R_WIRE * 1e-3) ** 2)

@@ -15,11 +15,17 @@ def arc_length(points: np.ndarray) -> np.ndarray:
     return np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(p, axis=0), axis=1))])
 
 
-def points_at(points: np.ndarray, s, arc: np.ndarray | None = None) -> np.ndarray:
-    """Points (m, d) at arc positions `s` (m,) along the polyline (clamped to its ends)."""
+def points_at(points: np.ndarray, s, arc: np.ndarray | None = None, extrapolate: bool = False) -> np.ndarray:
+    """Points (m, d) at arc positions `s` (m,) along the polyline: clamped to its ends, or with `extrapolate`
+    continued straight along the first and last segments (a wire laid beyond a catheter's ends)."""
     p = np.asarray(points, dtype=float)
     arc = arc_length(p) if arc is None else arc
-    return np.column_stack([np.interp(s, arc, p[:, k]) for k in range(p.shape[1])])
+    s = np.atleast_1d(np.asarray(s, dtype=float))
+    if not extrapolate:
+        return np.column_stack([np.interp(s, arc, p[:, k]) for k in range(p.shape[1])])
+    i = np.clip(np.searchsorted(arc, s, side="right") - 1, 0, len(p) - 2)
+    t = (s - arc[i]) / (arc[i + 1] - arc[i])
+    return p[i] + t[:, None] * (p[i + 1] - p[i])
 
 
 def resample_even(points: np.ndarray, step: float) -> np.ndarray:

@@ -8,6 +8,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy import ndimage
 
+from gwtool.polyline import points_at
+
 MM = 1e-3
 
 
@@ -153,10 +155,4 @@ class Catheter:
 
     def points_at(self, s_mm: np.ndarray) -> np.ndarray:
         """Points at arc lengths s_mm from the first point, extrapolated straight beyond both ends."""
-        p = self.path_mm
-        seg = np.linalg.norm(np.diff(p, axis=0), axis=1)
-        cum = np.r_[0.0, np.cumsum(seg)]
-        s = np.asarray(s_mm, dtype=np.float64)
-        i = np.clip(np.searchsorted(cum, s, side="right") - 1, 0, len(seg) - 1)
-        t = (s - cum[i]) / seg[i]
-        return p[i] + t[:, None] * (p[i + 1] - p[i])
+        return points_at(self.path_mm, s_mm, extrapolate=True)

@@ -25,7 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import ndimage
 
-from gwtool.polyline import arc_length
+from gwtool.polyline import arc_length, points_at
 from gwtool.rodsim import catheter_path as cp
 
 GRID_MM = 0.5  # resolution of the spacing requirement along the drive line
@@ -61,7 +61,7 @@ class DriveLine:
 
     def point(self, s_mm: float | np.ndarray) -> np.ndarray:
         """Points at arc lengths (extrapolated straight beyond both ends)."""
-        return points_at(self.path_mm, np.atleast_1d(np.asarray(s_mm, dtype=float)))
+        return points_at(self.path_mm, s_mm, extrapolate=True)
 
     def tangent(self, s_mm: float) -> np.ndarray:
         a, b = self.point([s_mm - 0.25, s_mm + 0.25])
@@ -81,15 +81,6 @@ class DriveLine:
             r = self.support_radius_mm if mid < self.s_valve else self.catheter_radius_mm
             rows.append(np.r_[pts[i], pts[i + 1], r, r])
         return np.ascontiguousarray(np.asarray(rows) * 1e-3)
-
-
-def points_at(path_mm: np.ndarray, s_mm: np.ndarray) -> np.ndarray:
-    """Points of a polyline at arc lengths, extrapolated straight beyond both ends."""
-    seg = np.linalg.norm(np.diff(path_mm, axis=0), axis=1)
-    cum = np.r_[0.0, np.cumsum(seg)]
-    i = np.clip(np.searchsorted(cum, s_mm, side="right") - 1, 0, len(seg) - 1)
-    t = (s_mm - cum[i]) / seg[i]
-    return path_mm[i] + t[:, None] * (path_mm[i + 1] - path_mm[i])
 
 
 def drive_line(catheter_path_mm: np.ndarray, free_length_mm: float, tail_mm: float, support_diameter_mm: float,
