@@ -123,6 +123,12 @@ def test_setup_replace_and_wire_overrides():
     tip = np.arange(a["EI"].size) >= a["EI"].size - 20  # the distal 20 edges: the floppy tip
     assert np.allclose(b["EI"][tip], 2.0 * a["EI"][tip], rtol=1e-9)
     assert np.allclose(b["EI"][0], a["EI"][0])  # the core shaft keeps its stiffness
+    # an explicit device (name, file or Device) wins over the set-up's, with the set-up's wire settings applied:
+    # the one definition the simulator backend builds its wire from
+    for explicit in ("radifocus_035_straight", Device.preset("radifocus_035_straight")):
+        straight = st.device(explicit)
+        assert straight.tip_angle_deg == Device.preset("radifocus_035_straight").tip_angle_deg
+        assert all(s.mu_s == 0.3 and s.mu_k == 0.2 for s in straight.segments)
     with pytest.raises(Exception, match="vessel_mu_k"):
         Setup.default().replace(**{"wire.vessel_mu_s": 0.1, "wire.vessel_mu_k": 0.2})
 

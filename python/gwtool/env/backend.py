@@ -9,14 +9,13 @@ every backend, so an agent sees the same state and earns the same rewards in sim
 from __future__ import annotations
 
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any, Protocol, Sequence
 
 import numpy as np
 
 from gwtool.env.task import SIM_ERROR
 from gwtool.errors import GwtoolError
-from gwtool.rodsim import Catheter, Device, Lumen2D, TubeTree, Wire, WireConfig
+from gwtool.rodsim import Catheter, Lumen2D, TubeTree, Wire, WireConfig
 
 
 @dataclass(frozen=True)
@@ -56,7 +55,7 @@ class SimBackend:
 
     def __init__(self, phantom, device: Any = None, seed: int | None = None, wire: WireConfig | None = None,
                  setup: Any = None) -> None:
-        from gwtool.rodsim.setup import apply_wire_setup, load_setup
+        from gwtool.rodsim.setup import load_setup
 
         self.phantom = ph = phantom
         self.is_3d = bool(getattr(ph, "is_3d", False))
@@ -64,7 +63,7 @@ class SimBackend:
         self.mm_per_px = float(ph.mm_per_px)
         self.setup = st = load_setup(setup)
         # The set-up names the wire; an explicit device wins (its friction and tip scale still apply).
-        dev = apply_wire_setup(load_device(device if device is not None else st.wire.device), st.wire)
+        dev = st.device(device)
         if self.is_3d:
             tubes = ph.tubes_mm
             lumen = TubeTree(polylines_mm=[t[0] for t in tubes], radii_mm=[t[1] for t in tubes])
@@ -134,17 +133,6 @@ def project_px(points_mm, camera, mm_per_px: float) -> np.ndarray:
     if camera is not None:
         return np.asarray(camera.project(p.reshape(-1, 3)), dtype=np.float64).reshape(p.shape[:-1] + (2,))
     return p[..., :2] / mm_per_px
-
-
-def load_device(device):
-    """A rodsim Device: the default, a Device instance, a bundled preset name or a device YAML file."""
-    if device is None:
-        return Device.default()
-    if isinstance(device, str) and not device.endswith((".yaml", ".yml")) and not Path(device).exists():
-        return Device.preset(device)
-    if isinstance(device, (str, Path)):
-        return Device.from_yaml(str(device))
-    return device
 
 
 def make_backend(backend: Any, phantom, device: Any, seed: int | None, config, camera: Any = None,

@@ -163,6 +163,19 @@ class Device(BaseModel):
         """Terumo Radifocus 0.035 in angled hydrophilic nitinol wire (the paper's device)."""
         return cls.preset(DEFAULT_PRESET)
 
+    @classmethod
+    def load(cls, device: "Device | str | Path | None") -> "Device":
+        """A Device: the default (None), a Device, a bundled preset name or a device YAML file."""
+        if device is None:
+            return cls.default()
+        if isinstance(device, cls):
+            return device
+        if isinstance(device, str) and not device.endswith((".yaml", ".yml")) and not Path(device).exists():
+            return cls.preset(device)
+        if isinstance(device, (str, Path)):
+            return cls.from_yaml(str(device))
+        raise DeviceError(f"device: expected a preset name, a YAML file or a Device, got {type(device).__name__}")
+
     # ---- geometry --------------------------------------------------------------------------
     @property
     def outer_radius_mm(self) -> float:

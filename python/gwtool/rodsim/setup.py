@@ -19,6 +19,7 @@ from pydantic import BaseModel, ConfigDict, Discriminator, Field, Tag, model_val
 from gwtool.errors import GwtoolError
 from gwtool.polyline import arc_length
 from gwtool.rodsim import catheter_path as cp
+from gwtool.rodsim.device import Device
 
 SETUPS_DIR = Path(__file__).with_name("setups")
 DEFAULT_SETUP = "bench_jl35"
@@ -209,11 +210,10 @@ class Setup(_Model):
         """The catheter's world polyline (hub to tip) with its tip at the ostium pointing along `direction`."""
         return cp.place(self.catheter.local_path(), ostium_mm, direction, up)
 
-    def device(self) -> Any:
-        """The wire's Device with this set-up's tip stiffness scale and vessel friction applied."""
-        from gwtool.env.backend import load_device
-
-        return apply_wire_setup(load_device(self.wire.device), self.wire)
+    def device(self, device: Any = None) -> Any:
+        """The wire's Device (this set-up's `wire.device`, or `device` where given: a preset name, a YAML file
+        or a Device, which wins) with this set-up's tip stiffness scale and vessel friction applied."""
+        return apply_wire_setup(Device.load(self.wire.device if device is None else device), self.wire)
 
 
 def apply_wire_setup(dev: Any, wire: WireSetup) -> Any:
