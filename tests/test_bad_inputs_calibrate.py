@@ -72,11 +72,19 @@ def log_row(i, row):
 
 BENCH = (SETUPS_DIR / "bench_jl35.yaml").read_text()
 DEPTH_LINE = BENCH.splitlines().index("  depth_mm: null") + 1
+ROLLERS_LINE = BENCH.splitlines().index("  rollers:") + 2  # the grip mapping, from the line after its key
+SUPPORT_LINE = BENCH.splitlines().index("  support_diameter_mm: 2.5") + 1
 
 
 def bad_setup(tmp: Path) -> None:
     """./bad.yaml: the bundled bench set-up with a channel depth of -1 mm."""
     (tmp / "bad.yaml").write_text(BENCH.replace("  depth_mm: null", "  depth_mm: -1.0"))
+
+
+def edited_setup(old: str, new: str):
+    """./bad.yaml: the bundled bench set-up with one line changed."""
+    assert old in BENCH
+    return lambda tmp: (tmp / "bad.yaml").write_text(BENCH.replace(old, new, 1))
 
 
 def run(target="log.csv", *extra):
@@ -156,6 +164,16 @@ CASES = [
         "--setup: absent.yaml: file not found"),
     Bad("setup-option-bad-field", ["demo", "script", "--setup", "bad.yaml", "-o", "demos"],
         f"--setup: bad.yaml: line {DEPTH_LINE}: invalid field phantom.depth_mm: Input should be greater than 0", bad_setup),
+    # a drive that does not fit the wire: refused with the set-up, not capped or half-simulated
+    Bad("setup-roller-slip-tolerance-tiny", ["demo", "script", "--setup", "bad.yaml", "-o", "demos"],
+        f"--setup: bad.yaml: line {ROLLERS_LINE}: invalid field drive.rollers: the grip's slip tolerance (2 mu_s normal_force_n / axial_stiffness_n_per_m = "
+        "5e-05 mm", edited_setup("    normal_force_n: 5.0", "    normal_force_n: 0.0005")),
+    Bad("setup-support-narrower-than-the-wire", ["navigate", "--setup", "bad.yaml", "-o", "nav"],
+        f"--setup: bad.yaml: line {SUPPORT_LINE}: invalid field drive.support_diameter_mm: 0.5 mm must be wider than the wire (0.89 mm)",
+        edited_setup("  support_diameter_mm: 2.5", "  support_diameter_mm: 0.5")),
+    Bad("setup-support-absurdly-wide", ["navigate", "--setup", "bad.yaml", "-o", "nav"],
+        f"--setup: bad.yaml: line {SUPPORT_LINE}: invalid field drive.support_diameter_mm: 15 mm must be wider than the wire (0.89 mm) and at most 10 wire "
+        "diameters (8.9 mm)", edited_setup("  support_diameter_mm: 2.5", "  support_diameter_mm: 15.0")),
     Bad("setup-option-unknown-preset", ["eval", "model.pt", "--stage", "proximal", "--setup", "nope"],
         "--setup: unknown set-up preset 'nope'"),
     Bad("setup-option-record", ["demo", "record", "--setup", "absent.yaml", "--port", "0"],

@@ -51,6 +51,26 @@ def roller_rod(axial_stiffness: float) -> Simulator:
     return sim
 
 
+def test_a_grip_too_stiff_for_its_friction_is_refused_not_capped():
+    """A slip tolerance 2 mu_s N / k so small that one 2 mm sub-command would take more than
+    MAX_ROLLER_SUBSTEPS roller steps: refused naming the grip's fields (it used to run capped at 10,000
+    steps, each far beyond the stick range). Limits that change later are refused at the command."""
+    from gwtool import _rodsim
+
+    sim = in_tube(rod_along(straight(100.0), 5.0), np.array([[-60.0, 0, 0], [160.0, 0, 0]]))
+    k = 2.0 * MU_S * N_ROLLER / (2e-3 / (_rodsim.MAX_ROLLER_SUBSTEPS * 1.5))  # 15,000 steps for 2 mm
+    sim.add_grip((10.0, 0.0, 0.0), (1.0, 0.0, 0.0), N_ROLLER, MU_S, MU_K, k, 1e-2, driven=True)
+    with pytest.raises(ValueError, match=r"drive.rollers: the grip's slip tolerance .* would take 1500[01] roller "
+                                         r"steps for one sub-command, more than 10000: raise normal_force_n or mu_s"):
+        sim.set_roller_drive()
+    ok = roller_rod(2e3)  # 0.6 mm: 4 steps per 2 mm
+    assert ok.command(2.0, 0.0, 1, 0.1).ok
+    ok.update_params(Wire.default_params().replace(max_command_advance_mm=10_000.0))
+    with pytest.raises(ValueError, match="drive.rollers: the grip's slip tolerance"):
+        ok.command(8000.0, 0.0, 1, 0.1)  # 13,334 steps of 0.6 mm
+    assert ok.inserted_mm == pytest.approx(2.0)  # refused before any step
+
+
 def test_rollers_hold_a_load_below_mu_s_n_and_move_the_wire_with_them():
     sim = roller_rod(1e5)
     load = 0.8 * MU_S * N_ROLLER

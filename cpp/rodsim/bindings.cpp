@@ -43,6 +43,7 @@ auto points_property(F T::*field) {
 
 PYBIND11_MODULE(_rodsim, m) {
   m.doc() = "rodsim: implicit discrete-elastic-rod core (SI units)";
+  m.attr("MAX_ROLLER_SUBSTEPS") = kMaxRollerSubsteps;  // drive.hpp: roller steps per sub-command at most
 
   m.def(
       "banded_solve",

@@ -42,6 +42,26 @@ void Drive::attach_rollers(double step_advance, double step_rotation) {
   roller_step_ = step_advance;
   roller_step_angle_ = step_rotation;
   s_.drive = DriveState();
+  try {
+    roller_substeps(p_.max_command_advance, p_.max_command_rotation);
+  } catch (...) {
+    rollers_ = false;
+    throw;
+  }
+}
+
+int Drive::roller_substeps(double advance, double rotate) const {
+  const double need = std::max(std::abs(advance) / roller_step_, std::abs(rotate) / roller_step_angle_);
+  if (!(need <= kMaxRollerSubsteps + 1e-9)) {
+    char buf[512];
+    std::snprintf(buf, sizeof buf,
+                  "drive.rollers: the grip's slip tolerance (2 mu_s normal_force_n / axial_stiffness_n_per_m = %g mm, "
+                  "2 mu_s normal_force_n r / torsional_stiffness_nm_per_rad = %g deg) would take %.0f roller steps for "
+                  "one sub-command, more than %d: raise normal_force_n or mu_s, or lower the stiffnesses",
+                  roller_step_ * 1e3, roller_step_angle_ * 180.0 / M_PI, std::ceil(need), kMaxRollerSubsteps);
+    check_field(false, buf);
+  }
+  return static_cast<int>(std::ceil(need - 1e-9));
 }
 
 void Drive::set_targets(double s_base, double theta_base) {
@@ -69,6 +89,7 @@ StepResult Drive::command(double advance, double rotate, int substeps, double du
                                       "more than max_subcommands (%d)",
                                       rotate * 180.0 / M_PI, need_r, p_.max_command_rotation * 180.0 / M_PI, limit));
   const int pieces = std::max(1, static_cast<int>(std::max(need_a, need_r)));
+  if (rollers_) roller_substeps(advance / pieces, rotate / pieces);  // refused before any step
   StepResult res;
   stepper_.save();
   const double h = duration / substeps;
@@ -86,8 +107,7 @@ bool Drive::subcommand(double advance, double rotate, int substeps, double h, St
   const DriveState d0 = s_.drive;
   if (rollers_) {
     // Steps no longer than the grip's stick range (see attach_rollers), over the same duration.
-    const double need = std::max(std::abs(advance) / roller_step_, std::abs(rotate) / roller_step_angle_);
-    const int more = static_cast<int>(std::min(std::ceil(need - 1e-9), 10000.0));
+    const int more = roller_substeps(advance, rotate);
     if (more > substeps) {
       h *= static_cast<double>(substeps) / more;
       substeps = more;

@@ -20,6 +20,9 @@
 
 namespace rodsim {
 
+// Roller steps per sub-command at most (a bound on the work one command can ask for).
+constexpr int kMaxRollerSubsteps = 10000;
+
 class Drive {
  public:
   Drive(const RodModel& m, const SimParams& p, Constraints& constraints, Stepper& stepper, SimState& state);
@@ -30,7 +33,9 @@ class Drive {
   // moves it at most step_advance [m] and step_rotation [rad], the grip's slip tolerance eps: from a
   // relaxed tie such a step stays within its stick range, where the tie is convex (friction.hpp); a
   // larger jump would start Newton with the grip already slipping, past the static peak of its tie,
-  // and a load above mu_k N would then run away.
+  // and a load above mu_k N would then run away. A grip whose tolerance would take more than
+  // kMaxRollerSubsteps steps for one sub-command (max_command_advance, max_command_rotation) is
+  // refused, naming its fields (here and, if the limits change later, at the command).
   void attach_rollers(double step_advance, double step_rotation);
   void detach() {
     base_nodes_ = 0;
@@ -44,6 +49,9 @@ class Drive {
 
  private:
   bool subcommand(double advance, double rotate, int substeps, double h, StepResult& res);
+  // Roller steps a sub-command of this advance [m] and rotation [rad] needs; more than
+  // kMaxRollerSubsteps throws std::invalid_argument naming the grip's fields.
+  int roller_substeps(double advance, double rotate) const;
   void set_targets(double s_base, double theta_base);
   bool predict_spin(double dphi);
 

@@ -10,22 +10,30 @@ stiffnesses (N/m, N m/rad).
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 from typing import Annotated, Any, Literal, Sequence
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Discriminator, Field, Tag, model_validator
+from pydantic_core import InitErrorDetails, ValidationError
 
+from gwtool import _rodsim
 from gwtool.errors import GwtoolError
 from gwtool.polyline import arc_length
 from gwtool.rodsim import catheter_path as cp
 from gwtool.rodsim.device import Device
+from gwtool.rodsim.simulator import SimParams
 
 SETUPS_DIR = Path(__file__).with_name("setups")
 DEFAULT_SETUP = "bench_jl35"
 MAX_PATH_POINTS = 20_000  # bounds what a setup file can make gwtool allocate
 MAX_PATH_MM = 3000.0
 MIN_RADIUS_MM = 2.0  # the wire (0.89 mm) cannot follow a catheter bent tighter
+# The robot's support channel guides the wire from the rollers to the valve: wider than this many wire
+# diameters it no longer does (the free length would bow as an unguided column, which its discretisation,
+# edges of half the span, does not resolve).
+MAX_SUPPORT_WIRE_DIAMETERS = 10.0
 
 
 class SetupError(GwtoolError, ValueError):
@@ -167,6 +175,19 @@ class Setup(_Model):
     wire: WireSetup = WireSetup()
     phantom: PhantomSetup = PhantomSetup()
 
+    @model_validator(mode="after")
+    def _fits_the_wire(self) -> "Setup":
+        try:
+            dev = self.device()
+        except GwtoolError:
+            return self  # a device that does not load is refused where the wire is built, naming its file
+        problem = drive_problem(self.drive, dev.outer_radius_mm)
+        if problem is not None:  # reported at the field (and its line in the file)
+            field, text = problem
+            raise ValidationError.from_exception_data(type(self).__name__, [InitErrorDetails(
+                type="value_error", loc=tuple(field.split(".")), input=None, ctx={"error": ValueError(text)})])
+        return self
+
     # ---- loading ---------------------------------------------------------------------------
     @classmethod
     def from_yaml(cls, path: str | Path) -> "Setup":
@@ -214,6 +235,33 @@ class Setup(_Model):
         """The wire's Device (this set-up's `wire.device`, or `device` where given: a preset name, a YAML file
         or a Device, which wins) with this set-up's tip stiffness scale and vessel friction applied."""
         return apply_wire_setup(Device.load(self.wire.device if device is None else device), self.wire)
+
+
+def drive_problem(drive: DriveSetup, wire_radius_mm: float, params: SimParams | None = None) -> tuple[str, str] | None:
+    """(field, problem) of a drive that does not fit the wire, else None: a support channel no wider than the
+    wire or wider than MAX_SUPPORT_WIRE_DIAMETERS of it, or a roller grip whose slip tolerance (its stick range,
+    terms/grips.hpp: 2 mu_s N / k axially, 2 mu_s N r / k_t in rotation) would take the roller drive more than
+    MAX_ROLLER_SUBSTEPS steps for one sub-command of `params` (the core refuses that too)."""
+    d_wire = 2.0 * float(wire_radius_mm)
+    d = drive.support_diameter_mm
+    if not d_wire < d <= MAX_SUPPORT_WIRE_DIAMETERS * d_wire:
+        return "drive.support_diameter_mm", (f"{d:g} mm must be wider than the wire ({d_wire:g} mm) and at most "
+                                             f"{MAX_SUPPORT_WIRE_DIAMETERS:g} wire diameters "
+                                             f"({MAX_SUPPORT_WIRE_DIAMETERS * d_wire:g} mm)")
+    g = drive.rollers
+    if g.mu_s == 0.0 or g.normal_force_n == 0.0:
+        return None  # no grip, no stick range to resolve
+    p = params if params is not None else SimParams()
+    slip_mm = 2e3 * g.mu_s * g.normal_force_n / g.axial_stiffness_n_per_m
+    slip_deg = math.degrees(2.0 * g.mu_s * g.normal_force_n * wire_radius_mm * 1e-3 / g.torsional_stiffness_nm_per_rad)
+    steps = max(p.max_command_advance_mm / slip_mm, p.max_command_rotation_deg / slip_deg)
+    if steps > _rodsim.MAX_ROLLER_SUBSTEPS:
+        return "drive.rollers", (f"the grip's slip tolerance (2 mu_s normal_force_n / axial_stiffness_n_per_m = "
+                                 f"{slip_mm:.3g} mm, 2 mu_s normal_force_n r / torsional_stiffness_nm_per_rad = "
+                                 f"{slip_deg:.3g} deg) would take {math.ceil(steps)} roller steps for one sub-command, "
+                                 f"more than {_rodsim.MAX_ROLLER_SUBSTEPS}: raise normal_force_n or mu_s, or lower "
+                                 "the stiffnesses")
+    return None
 
 
 def apply_wire_setup(dev: Any, wire: WireSetup) -> Any:

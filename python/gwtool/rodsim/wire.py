@@ -220,10 +220,13 @@ class Wire:
         from gwtool.rodsim import catheter_path as cp
         from gwtool.rodsim import whole_wire as ww
 
-        if drive is None:
-            from gwtool.rodsim.setup import Setup
+        from gwtool.rodsim.setup import Setup, drive_problem
 
+        if drive is None:
             drive = Setup.default().drive
+        problem = drive_problem(drive, device.outer_radius_mm, params)
+        if problem is not None:
+            raise ValueError(": ".join(problem))
         self.drive = drive
         layout = ww.Layout(travel_mm=float(cfg.travel_mm), retract_mm=20.0 + float(cfg.settle_pull_mm),
                            sagitta_mm=float(cfg.bend_sagitta_mm), max_edge_mm=float(cfg.max_edge_mm))
