@@ -94,6 +94,10 @@ class EnvConfig:
             problems.append("wire.command_duration_s must be > 0")
         if self.max_steps < 1:
             problems.append("max_steps must be >= 1")
+        elif self.wire.length_mm is None and self.max_steps * self.advance_mm > self.wire.travel_mm * (1 + 1e-9):
+            # the whole wire is discretised for insertions up to travel_mm (gwtool.rodsim.whole_wire.Layout)
+            problems.append(f"wire.travel_mm ({self.wire.travel_mm:g} mm) is shorter than an episode can insert "
+                            f"(max_steps x advance_mm = {self.max_steps * self.advance_mm:g} mm): raise wire.travel_mm")
         if self.obs_size < 8:
             problems.append("obs_size must be >= 8")
         if self.frame_stack < 1:

@@ -55,7 +55,9 @@ class WireConfig:
     tip_spacing_mm: float = 1.0  # distal model only (the whole wire takes the device's grading)
     shaft_spacing_mm: float = 5.0  # distal model only
     # Whole wire (gwtool.rodsim.whole_wire.Layout): the insertion range its discretisation serves (the
-    # env's 500 commands of 0.4 mm), and the start state's pull-back.
+    # env's 500 commands of 0.4 mm: EnvConfig refuses max_steps x advance_mm beyond it; the reset's few
+    # initial forwards are not counted, the wire keeps Layout.tail_margin_mm under the rollers beyond
+    # it), and the start state's pull-back.
     travel_mm: float = 200.0
     settle_pull_mm: float = 5.0
     bend_sagitta_mm: float = 0.15
