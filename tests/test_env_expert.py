@@ -22,11 +22,26 @@ def env():
     return GuidewireEnv(phantom="lad2d", stage=None, targets="all", seed=0)
 
 
+_EPISODES: dict[tuple[str, int], object] = {}
+
+
+def expert_episode(env, name: str, seed: int):
+    """run_expert_episode, kept for this module: the reachability check's whole-wire episodes serve as the
+    reference of the determinism check instead of running again."""
+    if (name, seed) not in _EPISODES:
+        _EPISODES[name, seed] = run_expert_episode(env, name, seed)
+    return _EPISODES[name, seed]
+
+
+def episode_seed(env, name: str, i: int) -> int:
+    return 1000 * env.target_names.index(name) + i
+
+
 @pytest.mark.slow
 def test_expert_reaches_every_lad2d_target(env):
     results = {}
-    for k, name in enumerate(env.target_names):
-        eps = [run_expert_episode(env, name, 1000 * k + i) for i in range(EPISODES)]
+    for name in env.target_names:
+        eps = [expert_episode(env, name, episode_seed(env, name, i)) for i in range(EPISODES)]
         results[name] = [ep.success for ep in eps]
         for ep in eps:
             if ep.success:
@@ -49,8 +64,11 @@ def test_expert_does_not_change_the_state(env):
 
 
 def test_expert_episodes_are_deterministic_under_a_seed(env):
-    a = run_expert_episode(env, "prox-side", 42)
-    b = run_expert_episode(env, "prox-side", 42)
+    """A seed's episode run again on the same env is the same episode (the reference is the reachability
+    check's, when it ran: then other targets' episodes ran in between)."""
+    seed = episode_seed(env, "prox-side", 0)
+    a = expert_episode(env, "prox-side", seed)
+    b = run_expert_episode(env, "prox-side", seed)
     assert a.actions == b.actions and np.array_equal(np.stack(a.frames), np.stack(b.frames))
     assert a.success and a.total_reward == pytest.approx(-0.001 * sum(r != 0 for r in a.rewards))
 

@@ -20,9 +20,12 @@ from gwtool.errors import GwtoolError
 from gwtool.experiment.graph import DONE, NEW, PARTIAL, build_plan, episodes_done, task_state
 from gwtool.experiment.spec import load_spec
 
-# Tiny: a 12-step limit, a 24-transition fill, 2 DQfD pre-training updates, a checkpoint every episode.
+# Tiny: a 12-step limit, a 24-transition fill, 2 DQfD pre-training updates, a checkpoint every episode, a
+# small network and the distal 200 mm wire model (these test the runner, not the learner or the physics:
+# tests/test_agent_learning.py and the whole-wire tests hold those at their real size).
 TINY = {"max_steps": 12, "checkpoint_every": 1, "fill": {"steps": 24},
-        "agent": {"pretrain_steps": 2, "buffer_size": 2000}}
+        "agent": {"pretrain_steps": 2, "buffer_size": 2000, "hidden": 32, "batch_size": 8, "precision": "fp32"},
+        "env": {"wire": {"length_mm": 200.0}}}
 
 
 def write_spec(path: Path, nodes: dict, episodes: int = 2, seeds=(0,), **extra) -> Path:
