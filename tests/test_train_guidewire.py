@@ -131,3 +131,55 @@ def test_p1_with_scripted_demonstrations(tmp_path):
     c = train(cfg, tmp_path / "P1", progress=False).counters
     assert (c.demo_episodes, c.demo_transitions, c.pretrain_updates) == (2, n_demo, 10)
     assert c.fill_wra_steps == FILL and c.episode == 1
+
+
+def test_run_folder_keeps_its_setup_through_a_move_and_an_edit(tmp_path, monkeypatch):
+    """A run started from a config in another folder with a relative env.setup (read from the config's
+    folder) copies the set-up into the run folder; moved elsewhere, with the original edited into junk and
+    the working directory changed, the run resumes and eval finds the copy. A run folder's config.yaml
+    naming a set-up outside the folder is refused (exit 2, one line)."""
+    import shutil
+
+    import yaml
+    from typer.testing import CliRunner
+
+    from gwtool.cli.main import app
+    from gwtool.rodsim.setup import SETUPS_DIR, Setup
+    from gwtool.train.evaluate import run_setup
+
+    (tmp_path / "setups").mkdir()
+    original = (SETUPS_DIR / "bench_jl35.yaml").read_text().replace("  depth_mm: null", "  depth_mm: 2.5")
+    (tmp_path / "setups" / "mine.yaml").write_text(original)
+    (tmp_path / "configs").mkdir()
+    (tmp_path / "configs" / "run.yaml").write_text(yaml.safe_dump({
+        "stage": "proximal", "episodes": 1, "max_steps": 4, "checkpoint_every": 1, "fill": {"steps": 4},
+        "agent": {**AGENT, "buffer_size": 200}, "env": {"setup": "../setups/mine.yaml", "wire": {"length_mm": 200.0}}}))
+    (tmp_path / "work").mkdir()
+    monkeypatch.chdir(tmp_path / "work")
+    runner = CliRunner()
+    res = runner.invoke(app, ["train", "--config", "../configs/run.yaml", "--out", "run", "--no-progress"])
+    assert res.exit_code == 0, res.output
+    assert (tmp_path / "work" / "run" / "setup.yaml").read_text() == original
+    assert yaml.safe_load((tmp_path / "work" / "run" / "config.yaml").read_text())["env"]["setup"] == "setup.yaml"
+
+    (tmp_path / "setups" / "mine.yaml").write_text("junk: [")  # later edits of the original reach no run
+    shutil.move(tmp_path / "work" / "run", tmp_path / "moved")
+    monkeypatch.chdir(tmp_path)
+    res = runner.invoke(app, ["train", "--resume", "--out", "moved", "--episodes", "2", "--no-progress"])
+    assert res.exit_code == 0, res.output
+    assert len(rows(tmp_path / "moved" / "episodes.csv")) == 2
+    assert yaml.safe_load((tmp_path / "moved" / "config.yaml").read_text())["env"]["setup"] == "setup.yaml"
+    stored = run_setup(tmp_path / "moved" / "model.pt")  # what `gwtool eval` uses without --setup
+    assert stored == str(tmp_path / "moved" / "setup.yaml") and Setup.from_yaml(stored).phantom.depth_mm == 2.5
+
+    cfg = yaml.safe_load((tmp_path / "moved" / "config.yaml").read_text())
+    (tmp_path / "outside.yaml").write_text(original)
+    for outside in ("../outside.yaml", str(tmp_path / "outside.yaml")):
+        cfg["env"]["setup"] = outside
+        (tmp_path / "moved" / "config.yaml").write_text(yaml.safe_dump(cfg))
+        for argv in (["train", "--resume", "--out", "moved", "--episodes", "3"],
+                     ["eval", "moved/model.pt", "--stage", "proximal", "--episodes", "1"]):
+            res = runner.invoke(app, argv)
+            assert res.exit_code == 2 and "Traceback" not in res.output, res.output
+            assert f"env.setup: {outside} lies outside the run folder" in res.output
+    assert len(rows(tmp_path / "moved" / "episodes.csv")) == 2 and not (tmp_path / "moved" / "eval-proximal").exists()

@@ -27,7 +27,7 @@ from typing import Any, Mapping
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from gwtool.errors import GwtoolError, validation_message
-from gwtool.rodsim.setup import Setup, load_setup
+from gwtool.rodsim.setup import Setup, load_setup, setup_file
 from gwtool.yamlio import read_mapping, read_text, validate
 
 MAX_PARAMETERS = 32
@@ -129,9 +129,8 @@ class Calibration:
 
 def load_base_setup(name: str | None, folder: Path | None) -> Setup:
     """The base set-up of a calibration file: a bundled preset, or a YAML file (relative to the file's folder)."""
-    if name is not None and name.endswith((".yaml", ".yml")) and folder is not None and not Path(name).is_absolute():
-        name = str(folder / name)
-    return load_setup(name)
+    path = setup_file(name, folder)
+    return load_setup(name if path is None else path)
 
 
 def read_calibration(path: str | Path) -> Calibration:

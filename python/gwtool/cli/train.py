@@ -104,16 +104,18 @@ def register(app: typer.Typer, phantom_app: typer.Typer | None = None, demo_app:
         episodes: int = typer.Option(100, help="Evaluation episodes."),
         seed: int = typer.Option(0, help="Random seed."),
         max_steps: int = typer.Option(500, help="Step limit per episode (paper: 500)."),
-        setup: Optional[str] = typer.Option(None, help=SETUP_HELP),
+        setup: Optional[str] = typer.Option(None, help=SETUP_HELP + " Default: the set-up the model's run trained with."),
         out: Optional[Path] = typer.Option(None, help="Output folder (default: eval-<stage> beside the model)."),
         progress: bool = typer.Option(True, help="Show a progress bar."),
     ) -> None:
         """Greedy evaluation with the mean weights: writes episodes.csv and summary.json, prints a summary."""
         from gwtool.train.config import TaskConfig, validate_config
-        from gwtool.train.evaluate import evaluate
+        from gwtool.train.evaluate import evaluate, run_setup
 
         check_seed(seed)
         check_setup(setup)
+        if setup is None:
+            setup = run_setup(model)
         if episodes < 1:
             raise GwtoolError(f"--episodes must be at least 1, got {episodes}")
         task = validate_config({"phantom": phantom, "stage": stage, "seed": seed, "max_steps": max_steps,

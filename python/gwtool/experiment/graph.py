@@ -19,7 +19,9 @@ from gwtool.demo.script import successful_counts
 from gwtool.errors import GwtoolError
 from gwtool.experiment.spec import ExperimentSpec, NodeSpec
 from gwtool.runs import RunFolder
-from gwtool.train.config import load_config, merge
+from gwtool.runs import RunFolder
+from gwtool.runs.folder import setup_relative_to
+from gwtool.train.config import load_run_config, merge
 from gwtool.train.presets import compose_config
 
 DONE, PARTIAL, NEW = "done", "partial", "new"
@@ -109,7 +111,7 @@ def build_plan(spec: ExperimentSpec, out: str | Path, base: Path | None = None, 
                     demo_dir = _resolve_path(node.demos, base)
                     _check_demo_folder(demo_dir)
                     sources[name] = f"recorded ({demo_dir})"
-            yaml_data = merge(spec.config, node.config)
+            yaml_data = setup_relative_to(merge(spec.config, node.config), base)  # a set-up file beside the spec
             try:
                 cfg = compose_config(node.preset, yaml_data, f"node {name}", stage=node.stage,
                                      phantom=node.phantom or spec.phantom, targets=node.targets,
@@ -192,7 +194,7 @@ def check_existing(task: Task) -> None:
     if task.kind != "train" or not (task.folder / "config.yaml").is_file():
         return
 
-    saved = load_config(task.folder / "config.yaml").to_dict()
+    saved = load_run_config(RunFolder(task.folder)).to_dict()
     want = task.payload["config"]
     keys = ("model", "preset", "stage", "phantom", "seed", "reset_head", "fill")
     differ = [k for k in keys if saved.get(k) != want.get(k)]

@@ -281,6 +281,17 @@ def apply_wire_setup(dev: Any, wire: WireSetup) -> Any:
     return dev.model_copy(update={"segments": segments})
 
 
+def setup_file(setup: Any, folder: str | Path | None = None) -> Path | None:
+    """The file a set-up spec names, None for the default (None) or a bundled preset name: a spec that ends in
+    .yaml/.yml or names an existing file. A relative one is taken from `folder` (the folder of the file that
+    gives the spec: a run config, a run folder; None: the working directory)."""
+    if setup is None or isinstance(setup, Setup):
+        return None
+    s = str(setup)
+    path = Path(s) if folder is None or Path(s).is_absolute() else Path(folder) / s
+    return path if s.endswith((".yaml", ".yml")) or path.exists() else None
+
+
 def load_setup(setup: Any) -> Setup:
     """A Setup: the default (None), a Setup, a bundled preset name or a set-up YAML file."""
     if setup is None:
@@ -288,10 +299,8 @@ def load_setup(setup: Any) -> Setup:
     if isinstance(setup, Setup):
         return setup
     if isinstance(setup, (str, Path)):
-        s = str(setup)
-        if not s.endswith((".yaml", ".yml")) and not Path(s).exists():
-            return Setup.preset(s)
-        return Setup.from_yaml(s)
+        path = setup_file(setup)
+        return Setup.preset(str(setup)) if path is None else Setup.from_yaml(path)
     raise SetupError(f"setup: expected a preset name, a YAML file or a Setup, got {type(setup).__name__}")
 
 

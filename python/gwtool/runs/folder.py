@@ -10,7 +10,10 @@ import yaml
 
 from gwtool.errors import GwtoolError
 from gwtool.fileio import atomic_write_text, check_output_folder
-from gwtool.yamlio import read_mapping
+from gwtool.rodsim.setup import setup_file
+from gwtool.yamlio import read_mapping, read_text
+
+SETUP_FILE = "setup.yaml"  # the run's copy of the set-up file its config names
 
 
 @dataclass
@@ -51,6 +54,33 @@ class RunFolder:
     def model(self) -> Path:
         return self.path / "model.pt"
 
+    @property
+    def setup(self) -> Path:
+        """The run's own copy of its set-up file (config.yaml: `env: {setup: setup.yaml}`), so that the folder
+        is self-contained: it moves with the run and later edits of the original do not reach it."""
+        return self.path / SETUP_FILE
+
+    def store_setup(self, config: dict[str, Any]) -> dict[str, Any]:
+        """`config` with the set-up file its env.setup names copied into the folder (atomically) and named
+        relative to it; a preset name or no set-up is kept as it is."""
+        env = config.get("env")
+        source = setup_file(env.get("setup")) if isinstance(env, dict) else None
+        if source is None:
+            return config
+        if source.resolve() != self.setup.resolve():
+            self.path.mkdir(parents=True, exist_ok=True)
+            atomic_write_text(self.setup, read_text(source))
+        return {**config, "env": {**env, "setup": SETUP_FILE}}
+
+    def resolve_setup(self, config: dict[str, Any]) -> dict[str, Any]:
+        """`config` (as read from config.yaml) with its set-up file named from the folder, wherever the folder
+        now lies. A run's set-up is its own copy: a file outside the folder is refused (GwtoolError)."""
+        resolved = setup_relative_to(config, self.path)
+        if resolved is not config and not Path(resolved["env"]["setup"]).resolve().is_relative_to(self.path.resolve()):
+            raise GwtoolError(f"env.setup: {config['env']['setup']} lies outside the run folder (a run keeps its "
+                              f"set-up inside it, as {SETUP_FILE})", self.config)
+        return resolved
+
     def check_new(self) -> None:
         """Refuse to start a new run over one that has started (or where a file is in the way)."""
         check_output_folder(self.path)
@@ -81,3 +111,11 @@ class RunFolder:
 def config_text(config: dict[str, Any]) -> str:
     """The YAML text of a run config mapping (what RUN/config.yaml holds)."""
     return yaml.safe_dump(config, sort_keys=False)
+
+
+def setup_relative_to(config: dict[str, Any], folder: str | Path | None) -> dict[str, Any]:
+    """A config mapping with the set-up file its env.setup names taken from `folder` (the folder of the file that
+    holds the config) when relative; the same mapping when it names no file (a preset, the default)."""
+    env = config.get("env")
+    path = setup_file(env.get("setup"), folder) if isinstance(env, dict) else None
+    return config if path is None else {**config, "env": {**env, "setup": str(path)}}

@@ -28,7 +28,7 @@ from gwtool.registration import NAMESPACE, registered_ids
 from gwtool.robot.client import parse_robot_url
 from gwtool.robot.config import RobotConfig
 from gwtool.seeds import SEED_MAX
-from gwtool.runs.folder import config_text
+from gwtool.runs.folder import RunFolder, config_text, setup_relative_to
 from gwtool.yamlio import read_mapping
 
 Stage = Literal["proximal", "medial", "distal"]
@@ -218,8 +218,14 @@ def validate_config(data: dict[str, Any], source: object | None = None, kind: ty
 
 
 def read_yaml(path: str | Path) -> dict[str, Any]:
-    """Read a run config YAML mapping; an unreadable or malformed file raises GwtoolError naming it."""
-    return read_mapping(path, "config")
+    """Read a run config YAML mapping; an unreadable or malformed file raises GwtoolError naming it. A relative
+    set-up file (env.setup) is read from the config file's folder, not the working directory."""
+    return setup_relative_to(read_mapping(path, "config"), Path(path).parent)
+
+
+def load_run_config(folder: RunFolder) -> RunConfig:
+    """A run folder's config.yaml, validated, with the run's stored set-up named from the folder."""
+    return validate_config(folder.resolve_setup(folder.read_config()), folder.config)
 
 
 def load_config(path: str | Path) -> RunConfig:

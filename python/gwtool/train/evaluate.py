@@ -13,7 +13,7 @@ import torch
 
 from gwtool.fileio import atomic_write_text
 from gwtool.rollout import rollout
-from gwtool.runs import EpisodeLog, write_trajectory
+from gwtool.runs import EpisodeLog, RunFolder, write_trajectory
 from gwtool.train.agent_io import load_model, phantom_identity
 from gwtool.train.config import TaskConfig
 from gwtool.train.envs import episode_seed, make_env, tip_zone
@@ -52,6 +52,17 @@ def summarise(rows: list[dict[str, Any]], model: str, phantom: str, stage: str) 
     sd = (lambda a: float(a.std(ddof=1)) if len(a) > 1 else 0.0)
     return EvalSummary(model, phantom, stage, len(rows), float(success.mean()), float(steps.mean()), sd(steps),
                        float(op.mean()), sd(op), per_target)
+
+
+def run_setup(model: str | Path) -> str | None:
+    """The set-up the run of `model` trained with (model.pt in a run folder): a preset name or the run's stored
+    copy; None for a model outside a run folder or a run on the default bench."""
+    folder = RunFolder(Path(model).parent)
+    if not folder.config.is_file():
+        return None
+    env = folder.resolve_setup(folder.read_config()).get("env")
+    setup = env.get("setup") if isinstance(env, dict) else None
+    return None if setup is None else str(setup)
 
 
 def evaluate(model: str | Path, out: str | Path, task: TaskConfig | None = None, episodes: int = 100,

@@ -41,7 +41,7 @@ from gwtool.rollout import Actor, EpisodeRecord, Step, rollout
 from gwtool.runs import EpisodeLog, RunFolder, write_trajectory
 from gwtool.train.agent_io import build_agent, load_pretrained, phantom_identity, save_model
 from gwtool.train.checkpoint import Counters, read_state, write_state
-from gwtool.train.config import RunConfig, validate_config
+from gwtool.train.config import RunConfig, load_run_config, validate_config
 from gwtool.train.envs import episode_seed, make_env, tip_zone
 from gwtool.train.fill import ZoneMixedActor, fill_actor
 from gwtool.train.progress import RunProgress
@@ -338,7 +338,7 @@ def train(cfg: RunConfig | None, out: str | Path, resume: bool = False, episodes
         if cfg.episodes < trainer.counters.episode:
             raise GwtoolError(f"--episodes {cfg.episodes} is fewer than the {trainer.counters.episode} episodes the run "
                               "has trained", folder.path)
-        folder.write_config(cfg.to_dict())
+        folder.write_config(folder.store_setup(cfg.to_dict()))
     else:
         if cfg is None:
             raise GwtoolError("train() needs a config for a new run")
@@ -346,14 +346,16 @@ def train(cfg: RunConfig | None, out: str | Path, resume: bool = False, episodes
         trainer = Trainer(cfg, folder, progress=progress, device=device)  # validates env, agent, --init before writing anything
         trainer.cfg = cfg = trainer.resolved_config()
         folder.check_new()
-        folder.write_config(cfg.to_dict())
+        data = folder.store_setup(cfg.to_dict())  # the set-up file travels with the run
+        folder.write_config(data)
+        trainer.cfg = load_run_config(folder)
     return trainer.run()
 
 
 def resume_config(folder: RunFolder) -> RunConfig:
     """The config of a run to resume; a missing run, config or checkpoint raises GwtoolError."""
     folder.check_resumable()
-    return validate_config(folder.read_config(), folder.config)
+    return load_run_config(folder)
 
 
 def _install_sigint(handler: Callable) -> Any:
