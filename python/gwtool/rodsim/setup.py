@@ -10,21 +10,30 @@ stiffnesses (N/m, N m/rad).
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 from typing import Annotated, Any, Literal, Sequence
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Discriminator, Field, Tag, model_validator
+from pydantic_core import InitErrorDetails, ValidationError
 
+from gwtool import _rodsim
 from gwtool.errors import GwtoolError
 from gwtool.polyline import arc_length
 from gwtool.rodsim import catheter_path as cp
+from gwtool.rodsim.device import Device
+from gwtool.rodsim.simulator import SimParams
 
 SETUPS_DIR = Path(__file__).with_name("setups")
 DEFAULT_SETUP = "bench_jl35"
 MAX_PATH_POINTS = 20_000  # bounds what a setup file can make gwtool allocate
 MAX_PATH_MM = 3000.0
 MIN_RADIUS_MM = 2.0  # the wire (0.89 mm) cannot follow a catheter bent tighter
+# The robot's support channel guides the wire from the rollers to the valve: wider than this many wire
+# diameters it no longer does (the free length would bow as an unguided column, which its discretisation,
+# edges of half the span, does not resolve).
+MAX_SUPPORT_WIRE_DIAMETERS = 10.0
 
 
 class SetupError(GwtoolError, ValueError):
@@ -166,6 +175,19 @@ class Setup(_Model):
     wire: WireSetup = WireSetup()
     phantom: PhantomSetup = PhantomSetup()
 
+    @model_validator(mode="after")
+    def _fits_the_wire(self) -> "Setup":
+        try:
+            dev = self.device()
+        except GwtoolError:
+            return self  # a device that does not load is refused where the wire is built, naming its file
+        problem = drive_problem(self.drive, dev.outer_radius_mm)
+        if problem is not None:  # reported at the field (and its line in the file)
+            field, text = problem
+            raise ValidationError.from_exception_data(type(self).__name__, [InitErrorDetails(
+                type="value_error", loc=tuple(field.split(".")), input=None, ctx={"error": ValueError(text)})])
+        return self
+
     # ---- loading ---------------------------------------------------------------------------
     @classmethod
     def from_yaml(cls, path: str | Path) -> "Setup":
@@ -209,11 +231,37 @@ class Setup(_Model):
         """The catheter's world polyline (hub to tip) with its tip at the ostium pointing along `direction`."""
         return cp.place(self.catheter.local_path(), ostium_mm, direction, up)
 
-    def device(self) -> Any:
-        """The wire's Device with this set-up's tip stiffness scale and vessel friction applied."""
-        from gwtool.env.backend import load_device
+    def device(self, device: Any = None) -> Any:
+        """The wire's Device (this set-up's `wire.device`, or `device` where given: a preset name, a YAML file
+        or a Device, which wins) with this set-up's tip stiffness scale and vessel friction applied."""
+        return apply_wire_setup(Device.load(self.wire.device if device is None else device), self.wire)
 
-        return apply_wire_setup(load_device(self.wire.device), self.wire)
+
+def drive_problem(drive: DriveSetup, wire_radius_mm: float, params: SimParams | None = None) -> tuple[str, str] | None:
+    """(field, problem) of a drive that does not fit the wire, else None: a support channel no wider than the
+    wire or wider than MAX_SUPPORT_WIRE_DIAMETERS of it, or a roller grip whose slip tolerance (its stick range,
+    terms/grips.hpp: 2 mu_s N / k axially, 2 mu_s N r / k_t in rotation) would take the roller drive more than
+    MAX_ROLLER_SUBSTEPS steps for one sub-command of `params` (the core refuses that too)."""
+    d_wire = 2.0 * float(wire_radius_mm)
+    d = drive.support_diameter_mm
+    if not d_wire < d <= MAX_SUPPORT_WIRE_DIAMETERS * d_wire:
+        return "drive.support_diameter_mm", (f"{d:g} mm must be wider than the wire ({d_wire:g} mm) and at most "
+                                             f"{MAX_SUPPORT_WIRE_DIAMETERS:g} wire diameters "
+                                             f"({MAX_SUPPORT_WIRE_DIAMETERS * d_wire:g} mm)")
+    g = drive.rollers
+    if g.mu_s == 0.0 or g.normal_force_n == 0.0:
+        return None  # no grip, no stick range to resolve
+    p = params if params is not None else SimParams()
+    slip_mm = 2e3 * g.mu_s * g.normal_force_n / g.axial_stiffness_n_per_m
+    slip_deg = math.degrees(2.0 * g.mu_s * g.normal_force_n * wire_radius_mm * 1e-3 / g.torsional_stiffness_nm_per_rad)
+    steps = max(p.max_command_advance_mm / slip_mm, p.max_command_rotation_deg / slip_deg)
+    if steps > _rodsim.MAX_ROLLER_SUBSTEPS:
+        return "drive.rollers", (f"the grip's slip tolerance (2 mu_s normal_force_n / axial_stiffness_n_per_m = "
+                                 f"{slip_mm:.3g} mm, 2 mu_s normal_force_n r / torsional_stiffness_nm_per_rad = "
+                                 f"{slip_deg:.3g} deg) would take {math.ceil(steps)} roller steps for one sub-command, "
+                                 f"more than {_rodsim.MAX_ROLLER_SUBSTEPS}: raise normal_force_n or mu_s, or lower "
+                                 "the stiffnesses")
+    return None
 
 
 def apply_wire_setup(dev: Any, wire: WireSetup) -> Any:
@@ -233,6 +281,17 @@ def apply_wire_setup(dev: Any, wire: WireSetup) -> Any:
     return dev.model_copy(update={"segments": segments})
 
 
+def setup_file(setup: Any, folder: str | Path | None = None) -> Path | None:
+    """The file a set-up spec names, None for the default (None) or a bundled preset name: a spec that ends in
+    .yaml/.yml or names an existing file. A relative one is taken from `folder` (the folder of the file that
+    gives the spec: a run config, a run folder; None: the working directory)."""
+    if setup is None or isinstance(setup, Setup):
+        return None
+    s = str(setup)
+    path = Path(s) if folder is None or Path(s).is_absolute() else Path(folder) / s
+    return path if s.endswith((".yaml", ".yml")) or path.exists() else None
+
+
 def load_setup(setup: Any) -> Setup:
     """A Setup: the default (None), a Setup, a bundled preset name or a set-up YAML file."""
     if setup is None:
@@ -240,10 +299,8 @@ def load_setup(setup: Any) -> Setup:
     if isinstance(setup, Setup):
         return setup
     if isinstance(setup, (str, Path)):
-        s = str(setup)
-        if not s.endswith((".yaml", ".yml")) and not Path(s).exists():
-            return Setup.preset(s)
-        return Setup.from_yaml(s)
+        path = setup_file(setup)
+        return Setup.preset(str(setup)) if path is None else Setup.from_yaml(path)
     raise SetupError(f"setup: expected a preset name, a YAML file or a Setup, got {type(setup).__name__}")
 
 
