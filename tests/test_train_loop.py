@@ -414,6 +414,30 @@ def test_cli_ctrl_c_saves_exits_130_and_resumes(tmp_path):
     assert [int(r["episode"]) for r in rows(out / "episodes.csv")] == list(range(1, done + 3))
 
 
+def test_transfer_starts_the_target_from_the_online_network(tmp_path):
+    """--init transfers the source's online network into online and target; the source's own target (lagging by
+    the soft update) is not what a new stage bootstraps from, and no optimiser state or update count comes along."""
+    from gwtool.agent import read_checkpoint
+    from gwtool.train.agent_io import build_agent, save_model
+
+    cfg = tiny()
+    source_agent = build_agent(cfg)
+    with torch.no_grad():
+        for p in source_agent.target.parameters():
+            p.add_(0.05)  # a lagging target, as a trained model.pt has one
+    init = save_model(source_agent, tmp_path / "init.pt", cfg, TOY, "", episodes=3)
+    saved = read_checkpoint(init)
+    assert not torch.equal(saved["online"]["value_out.weight_mu"], saved["target"]["value_out.weight_mu"])
+    agent = Trainer(tiny(init=str(init), episodes=1), RunFolder(tmp_path / "m3"), progress=False).agent
+    online, target = agent.online.state_dict(), agent.target.state_dict()
+    params = [k for k in saved["online"] if "eps" not in k]
+    assert all(torch.equal(online[k], saved["online"][k]) for k in params)
+    assert all(torch.equal(target[k], saved["online"][k]) for k in params)
+    assert agent.updates == 0 and not agent.optimizer.state and len(agent.replay) == 0
+    x = torch.zeros((2, *agent.obs_shape), dtype=torch.uint8)
+    assert torch.equal(agent.online(x, noisy=False), agent.target(x, noisy=False))
+
+
 def test_policy_fill_and_transfer_with_head_reset(tmp_path):
     """M2-style fill by the transferred policy only; D2-style --reset-head re-initialises just the final layers."""
     from gwtool.agent import read_checkpoint

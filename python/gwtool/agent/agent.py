@@ -257,9 +257,15 @@ class RainbowAgent:
                               f"{str(exc).splitlines()[0] if str(exc) else ''})", path) from None
 
     def load_weights(self, path: str | Path) -> dict[str, Any]:
-        """Initialise this agent's networks from a checkpoint (transfer learning); returns its metadata."""
+        """Initialise this agent's networks from a checkpoint (transfer learning); returns its metadata.
+
+        The transferred network is the checkpoint's online network, in both online and target: a saved
+        target lags its online network by the soft update (tau 0.005, about 200 updates), and a new
+        stage starts, like any DQN run, with the target equal to the network it learns from."""
         state = read_checkpoint(path)
         self.load_state_dict(state, path, weights_only=True)
+        self.target.load_state_dict(self.online.state_dict())
+        self.weights_changed()
         return state["meta"]
 
     @classmethod
