@@ -453,11 +453,26 @@ def test_policy_fill_and_transfer_with_head_reset(tmp_path):
     c = trainer.run().counters
     assert (c.fill_policy_steps, c.fill_wra_steps) == (60, 0)
 
-    reset = Trainer(tiny(init=str(init), reset_head=True, episodes=1), RunFolder(tmp_path / "d2"), progress=False)
-    online = reset.agent.online.state_dict()
+    # D2: the fill acts with the transferred network (Table 1: M3's policy), the head is re-initialised after it.
+    folder = RunFolder(tmp_path / "d2")
+    reset = Trainer(tiny(init=str(init), reset_head=True, fill_method="policy", episodes=1), folder, progress=False)
     heads = [k for k in source if k.startswith(("value_out.", "adv_out.")) and k.endswith("_mu")]
     bodies = [k for k in source if k.startswith(("features.", "value_hidden.", "adv_hidden.")) and "eps" not in k]
     assert heads and bodies
+    fill_heads_equal = []
+    act = reset._act
+
+    def recording_act(obs, info):
+        online = reset.agent.online.state_dict()
+        fill_heads_equal.append(all(torch.equal(online[k], source[k]) for k in heads))
+        return act(obs, info)
+
+    reset._act = recording_act
+    reset._train = lambda: None  # the fill and the phase change only: no update touches the weights
+    folder.write_config(reset.cfg.to_dict())
+    reset.run()
+    assert len(fill_heads_equal) == 60 and all(fill_heads_equal)
+    online = reset.agent.online.state_dict()
     assert all(not torch.equal(online[k], source[k]) for k in heads)
     assert all(torch.equal(online[k], source[k]) for k in bodies)
     assert reset.agent.online(torch.zeros((1, *OBS_SHAPE), dtype=torch.uint8)).shape == (1, 3, 51)

@@ -37,14 +37,13 @@ def check_phantom(meta: dict[str, Any], phantom_id: str, phantom_hash: str, path
                           f"!= {phantom_hash[:12]})", path)
 
 
-def load_pretrained(agent: Any, path: str | Path, phantom_id: str, phantom_hash: str, reset_head: bool = False) -> dict:
-    """Transfer learning: the networks of `path` (same architecture, observation spec, phantom); optionally WI."""
+def load_pretrained(agent: Any, path: str | Path, phantom_id: str, phantom_hash: str) -> dict:
+    """Transfer learning: the networks of `path` (same architecture, observation spec, phantom). Weight
+    initialisation (WI, `reset_head`) is the training loop's, after the fill that the transferred policy makes."""
     meta = read_checkpoint(path)["meta"]
     agent.check_compatible(meta, path)
     check_phantom(meta, phantom_id, phantom_hash, path)
     agent.load_weights(path)
-    if reset_head:
-        agent.reset_head()
     return meta
 
 

@@ -3,6 +3,9 @@
 Order (paper "Training", Table 1): demonstrations go into permanent replay slots and the network is
 pre-trained on them alone (DQfD, 1,000 updates); the replay is then filled by WRA / the transferred
 policy with no updates; then each episode acts with the noisy network and updates every 4 steps.
+Weight initialisation (WI, D2's reset_head) replaces the final layer when the fill is over: Table 1's
+D2 fill is made by M3's policy in the proximal and medial zones, so the fill acts with the transferred
+network as it was trained, and learning starts from the re-initialised head.
 
 Ctrl-C (SIGINT) lets the episode in progress finish (a fill episode: to its end or the fill budget;
 in pre-training: the update in progress), then saves a checkpoint and model.pt at that boundary and
@@ -100,7 +103,7 @@ class Trainer:
         else:
             self.log = EpisodeLog(folder.episodes)
             if cfg.init:
-                load_pretrained(self.agent, cfg.init, self.phantom_id, self.phantom_hash, reset_head=cfg.reset_head)
+                load_pretrained(self.agent, cfg.init, self.phantom_id, self.phantom_hash)
             self._load_demos()  # before anything is written: a bad demonstration file stops the run here
             self.counters.phase = "pretrain"
 
@@ -127,6 +130,8 @@ class Trainer:
                     self.counters.phase = "fill"
                 if self.counters.phase == "fill":
                     self._fill()
+                    if self.cfg.reset_head:
+                        self.agent.reset_head()  # WI after the transferred policy's fill (module docstring)
                     self.counters.phase = "train"
                     self._save_checkpoint()
                 if self.counters.phase == "train":
