@@ -5,7 +5,10 @@ Paper (real robot, three seeds): P2 reaches 95 % success at episode 188, M3 at 2
 over its last 300 episodes; D1 (no head reset) regresses to 25 %. Running it again with the same --out
 continues where it stopped (finished runs are skipped, interrupted ones resume from their checkpoint).
 Per stage it prints episodes, success, steps and the measured cost per episode (wall seconds per
-episode incl. updates, from episodes.csv) and per environment step; `--analyse` only reads --out.
+episode incl. updates, from episodes.csv) and per environment step, the first success and the success
+rate per window of 50 episodes; `--analyse` only reads --out. `--p2 RUN` starts the chain from a P2 run
+that exists already (its folder is copied to OUT/P2-seed0; with --episodes equal to its episodes it
+counts as finished), since P2 is the stage that costs least to reuse and M3/D2 are the ones in question.
 
 Last line: p2_ep95=<ep> m3_ep95=<ep> d2_ep95=<ep> d2_last100_success=<rate> wall_min=<minutes of episodes>
 """
@@ -13,6 +16,7 @@ Last line: p2_ep95=<ep> m3_ep95=<ep> d2_ep95=<ep> d2_last100_success=<rate> wall
 from __future__ import annotations
 
 import argparse
+import shutil
 import time
 from pathlib import Path
 
@@ -34,8 +38,11 @@ def analyse(out: Path) -> dict[str, dict]:
         ep = load_run(run).episodes
         rate, _ = moving_success_rate(ep.success)
         wall = float(ep.wall_time_s.sum())
+        wins = ep.success.nonzero()[0]
         res[stage] = {
             "episodes": len(ep), "ep95": first_reaching(rate, 0.95) if len(ep) >= 100 else None,
+            "first_success": int(ep.episode[wins[0]]) if len(wins) else None,
+            "windows50": [float(ep.success[i:i + 50].mean()) for i in range(0, len(ep), 50)],
             "success": float(ep.success.mean()), "success_last100": float(ep.success[-100:].mean()),
             "steps_mean": float(ep.steps.mean()), "wall_s": wall, "s_per_episode": wall / len(ep),
             "s_per_step": wall / max(1.0, float(ep.steps.sum())),
@@ -52,7 +59,12 @@ def main() -> None:
     parser.add_argument("--device", default="auto", choices=("auto", "cpu", "cuda"))
     parser.add_argument("--analyse", action="store_true", help="only read the runs in --out")
     parser.add_argument("--no-progress", action="store_true")
+    parser.add_argument("--p2", type=Path, default=None, help="a finished P2 run folder to start from (copied)")
     args = parser.parse_args()
+    if args.p2 is not None and not (args.out / "P2-seed0").exists():
+        if not (args.p2 / "model.pt").is_file():
+            parser.error(f"--p2 {args.p2}: no model.pt in that folder")
+        shutil.copytree(args.p2, args.out / "P2-seed0")
 
     print(f"cpu: {cpu_info().describe()}")
     t0 = time.perf_counter()
@@ -75,8 +87,10 @@ def main() -> None:
             print(f"{stage}: not started")
             continue
         print(f"{stage}: {r['episodes']} episodes, success {r['success']:.1%} (last 100 {r['success_last100']:.1%}), "
-              f"95 % at {r['ep95'] or '-'} (paper {PAPER[stage]}), {r['steps_mean']:.1f} steps/episode, "
-              f"{r['s_per_episode']:.1f} s/episode, {1000 * r['s_per_step']:.0f} ms/step")
+              f"95 % at {r['ep95'] or '-'} (paper {PAPER[stage]}), first success at {r['first_success'] or '-'}, "
+              f"{r['steps_mean']:.1f} steps/episode, {r['s_per_episode']:.1f} s/episode, "
+              f"{1000 * r['s_per_step']:.0f} ms/step")
+        print(f"{stage}: success per 50 episodes " + " ".join(f"{w:.0%}" for w in r["windows50"]))
     d2 = res["D2"]
     wall_min = sum(r.get("wall_s", 0.0) for r in res.values()) / 60
     print(f"this call: {(time.perf_counter() - t0) / 60:.1f} min")
