@@ -414,6 +414,30 @@ def test_cli_ctrl_c_saves_exits_130_and_resumes(tmp_path):
     assert [int(r["episode"]) for r in rows(out / "episodes.csv")] == list(range(1, done + 3))
 
 
+def test_transfer_starts_the_target_from_the_online_network(tmp_path):
+    """--init transfers the source's online network into online and target; the source's own target (lagging by
+    the soft update) is not what a new stage bootstraps from, and no optimiser state or update count comes along."""
+    from gwtool.agent import read_checkpoint
+    from gwtool.train.agent_io import build_agent, save_model
+
+    cfg = tiny()
+    source_agent = build_agent(cfg)
+    with torch.no_grad():
+        for p in source_agent.target.parameters():
+            p.add_(0.05)  # a lagging target, as a trained model.pt has one
+    init = save_model(source_agent, tmp_path / "init.pt", cfg, TOY, "", episodes=3)
+    saved = read_checkpoint(init)
+    assert not torch.equal(saved["online"]["value_out.weight_mu"], saved["target"]["value_out.weight_mu"])
+    agent = Trainer(tiny(init=str(init), episodes=1), RunFolder(tmp_path / "m3"), progress=False).agent
+    online, target = agent.online.state_dict(), agent.target.state_dict()
+    params = [k for k in saved["online"] if "eps" not in k]
+    assert all(torch.equal(online[k], saved["online"][k]) for k in params)
+    assert all(torch.equal(target[k], saved["online"][k]) for k in params)
+    assert agent.updates == 0 and not agent.optimizer.state and len(agent.replay) == 0
+    x = torch.zeros((2, *agent.obs_shape), dtype=torch.uint8)
+    assert torch.equal(agent.online(x, noisy=False), agent.target(x, noisy=False))
+
+
 def test_policy_fill_and_transfer_with_head_reset(tmp_path):
     """M2-style fill by the transferred policy only; D2-style --reset-head re-initialises just the final layers."""
     from gwtool.agent import read_checkpoint
@@ -429,11 +453,26 @@ def test_policy_fill_and_transfer_with_head_reset(tmp_path):
     c = trainer.run().counters
     assert (c.fill_policy_steps, c.fill_wra_steps) == (60, 0)
 
-    reset = Trainer(tiny(init=str(init), reset_head=True, episodes=1), RunFolder(tmp_path / "d2"), progress=False)
-    online = reset.agent.online.state_dict()
+    # D2: the fill acts with the transferred network (Table 1: M3's policy), the head is re-initialised after it.
+    folder = RunFolder(tmp_path / "d2")
+    reset = Trainer(tiny(init=str(init), reset_head=True, fill_method="policy", episodes=1), folder, progress=False)
     heads = [k for k in source if k.startswith(("value_out.", "adv_out.")) and k.endswith("_mu")]
     bodies = [k for k in source if k.startswith(("features.", "value_hidden.", "adv_hidden.")) and "eps" not in k]
     assert heads and bodies
+    fill_heads_equal = []
+    act = reset._act
+
+    def recording_act(obs, info):
+        online = reset.agent.online.state_dict()
+        fill_heads_equal.append(all(torch.equal(online[k], source[k]) for k in heads))
+        return act(obs, info)
+
+    reset._act = recording_act
+    reset._train = lambda: None  # the fill and the phase change only: no update touches the weights
+    folder.write_config(reset.cfg.to_dict())
+    reset.run()
+    assert len(fill_heads_equal) == 60 and all(fill_heads_equal)
+    online = reset.agent.online.state_dict()
     assert all(not torch.equal(online[k], source[k]) for k in heads)
     assert all(torch.equal(online[k], source[k]) for k in bodies)
     assert reset.agent.online(torch.zeros((1, *OBS_SHAPE), dtype=torch.uint8)).shape == (1, 3, 51)
