@@ -8,7 +8,7 @@ import pytest
 from gwtool.phantom import Phantom
 from gwtool.phantom.camera import Camera
 from gwtool.phantom.generate import TreeTruth
-from gwtool.phantom.rca3d import TARGETS, rca3d_camera, rca3d_tubes, target_points_mm
+from gwtool.phantom.rca3d import TAKEOFF_MAX_DEG, TARGETS, rca3d_camera, rca3d_tubes, target_points_mm
 from gwtool.phantom.topology import compare_topology
 
 
@@ -53,6 +53,22 @@ def test_bundled_rca3d(rca):
     main3d = tubes[0][0]
     length3d = np.linalg.norm(np.diff(main3d, axis=0), axis=1).sum()
     assert rca.main_length_px * rca.mm_per_px < 0.97 * length3d
+
+
+def test_rca3d_side_branches_leave_antegrade(rca):
+    # Each branch's first 2 mm against its parent's tangent (+-2 mm) at the origin, read from the bundled
+    # file (0.5 mm spacing). A branch leaving backwards (> 90 deg: RV 95, AM 121 before) cannot be entered
+    # with the 45-deg angled tip; the conus at 78 deg could.
+    (main, _), *branches = rca.tubes_mm
+    angles = []
+    for pts, _ in branches:
+        i = int(np.argmin(np.linalg.norm(main - pts[0], axis=1)))
+        assert np.linalg.norm(main[i] - pts[0]) < 0.3  # the branch starts on the RCA's centreline
+        t = main[i + 4] - main[i - 4]
+        d = pts[4] - pts[0]
+        angles.append(float(np.degrees(np.arccos(t @ d / np.linalg.norm(t) / np.linalg.norm(d)))))
+    print("take-off angles (conus, RV, AM, PLV):", np.round(angles, 1))
+    assert all(20.0 <= a <= TAKEOFF_MAX_DEG for a in angles), angles
 
 
 def test_rca3d_projection_imports_to_the_projected_topology(rca):

@@ -44,17 +44,22 @@ class Rca3dParams:
     step_mm: float = 0.05
 
 
-# name: (parent, origin arc length on the parent (mm), control points (mm), diameters (proximal, distal))
+# name: (parent, origin arc length on the parent (mm), control points (mm), diameters (proximal, distal)).
+# Side branches leave antegrade, as coronary branches do (the RV and acute-marginal branches run from the
+# RCA towards the apex): take-off 60-80 deg from the parent's onward direction (TAKEOFF_MAX_DEG). A branch
+# leaving backwards (> 90 deg) cannot be entered with the paper's 45-deg angled tip; clinically it needs a
+# reversed-wire (hairpin) technique.
 VESSELS: dict[str, tuple[str | None, float, list[tuple[float, float, float]], tuple[float, float]]] = {
     "RCA": (None, 0.0, [(-62, -62, 10), (-38, -60, 4), (-14, -50, -4), (8, -30, -8), (22, -4, -6),
                          (26, 22, 2), (18, 46, 12), (2, 62, 22), (-18, 70, 30), (-38, 78, 34)], (3.6, 2.4)),
     "conus": ("RCA", 14.0, [(0, 0, 0), (6, -14, -6), (16, -24, -10), (30, -30, -12)], (2.0, 1.6)),
-    "RV": ("RCA", 48.0, [(0, 0, 0), (-12, 8, -6), (-26, 12, -10), (-42, 20, -12)], (2.2, 1.7)),
-    "AM": ("RCA", 92.0, [(0, 0, 0), (-12, 2, -4), (-26, 8, -6), (-44, 10, -4)], (2.2, 1.7)),
+    "RV": ("RCA", 48.0, [(0, 0, 0), (-5.3, 12.1, -8.3), (-14.6, 21.6, -15.5), (-24.4, 35.7, -21.0)], (2.2, 1.7)),
+    "AM": ("RCA", 92.0, [(0, 0, 0), (-4.8, 11.5, -3.2), (-8.5, 26.4, -3.1), (-18.8, 41.2, -0.8)], (2.2, 1.7)),
     "PLV": ("RCA", 128.0, [(0, 0, 0), (8, 12, 6), (12, 26, 10), (10, 40, 12)], (2.1, 1.6)),
 }
 TARGETS = {"prox-main": ("RCA", 30.0), "prox-side": ("conus", 14.0), "med-main": ("RCA", 80.0),
            "med-side": ("RV", 22.0), "dist-main": ("RCA", 150.0), "dist-side": ("AM", 24.0)}
+TAKEOFF_MAX_DEG = 80.0  # largest side-branch take-off (branch's first 2 mm vs the parent's tangent)
 ZONES_RCA_ARC = (40.0, 86.0)  # proximal|medial, medial|distal on the RCA, in control-point mm (x scale)
 
 
