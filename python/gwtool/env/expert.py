@@ -5,7 +5,8 @@ like a trained operator who can see the whole vessel: follow the target's centre
 the tip is on the path and heads along it; when it heads off the path or a wrong branch is close
 (a terminal signal nearby), choose how far to rotate by trying each number of rotation steps followed
 by a short advance from a snapshot (restored afterwards, so asking the expert never changes the
-state); retract a little when the tip is stuck, the wire folds or the tip has entered a wrong branch.
+state); retract a little when the tip is stuck, the wire folds without the tip gaining along the path, or the
+tip has entered a wrong branch.
 """
 
 from __future__ import annotations
@@ -39,6 +40,11 @@ class ExpertConfig:
     accept_fraction: float = 0.5  # of the trial advance gained along the path: good enough, stop trying
     stuck_window: int = 8  # forward commands over which progress is measured
     stuck_progress_px: float = 1.0
+    # A fold flag is acted on only when the last `fold_window` forward commands gained less than this along
+    # the path: the flag (a tangent > 120 deg from the tip's) also fires on a wire that follows a lumen
+    # turning ~100 deg within 30 mm, as into rca3d's RV branch, because it counts the 45-deg tip bend.
+    fold_window: int = 3
+    fold_progress_px: float = 1.5
     back_steps: int = 3
     max_back_steps: int = 25
     max_trials: int = 150  # per episode; beyond it the expert falls back to the heading rule (bounds its cost)
@@ -207,9 +213,9 @@ class ScriptedExpert:
             self._backing += 1
             return BACKWARD
         self._backing = 0
-        if flags.folded:
-            return self._start_plan([BACKWARD] * (2 * cfg.back_steps))
         fp = self._forward_progress
+        if flags.folded and not (len(fp) > cfg.fold_window and fp[-1] - fp[-1 - cfg.fold_window] >= cfg.fold_progress_px):
+            return self._start_plan([BACKWARD] * (2 * cfg.back_steps))
         if len(fp) > cfg.stuck_window and fp[-1] - fp[0] < cfg.stuck_progress_px:
             return self._start_plan([BACKWARD] * cfg.back_steps + [_TRIAL])
         aligned = float(self._heading() @ self._desired(g)) >= cfg.align_cos
