@@ -82,6 +82,10 @@ class Environment {
   // Friction coefficients against the catheter wall, negative when the rod's own apply.
   double catheter_mu_s() const { return cath_mu_s_; }
   double catheter_mu_k() const { return cath_mu_k_; }
+  // A bound on |grad| of every surface's value where it is positive, and a counter that changes
+  // whenever the environment does (for caches of surface values, terms/barrier_contact.hpp).
+  double lipschitz() const { return lipschitz_; }
+  unsigned long generation() const { return generation_; }
   bool has_lumen() const { return !sdf2d_.empty() || !tubes_.empty() || !cath_.empty(); }
   const Sdf2d& sdf2d() const { return sdf2d_; }
   const TubeSet& tubes() const { return tubes_; }
@@ -217,6 +221,12 @@ class Environment {
     }
     for (const Plane& p : planes_) push(SurfaceKind::Plane, p.mu_s, p.mu_k);
     for (const Cylinder& c : cylinders_) push(SurfaceKind::Cylinder, c.mu_s, c.mu_k);
+    // Plates, planes and cylinders: 1; a union (max) keeps the largest constant of its parts.
+    lipschitz_ = 1.0;
+    if (!sdf2d_.empty()) lipschitz_ = std::max(lipschitz_, sdf2d_.lipschitz());
+    if (!tubes_.empty()) lipschitz_ = std::max(lipschitz_, tubes_.lipschitz());
+    if (!cath_.empty()) lipschitz_ = std::max(lipschitz_, cath_.lipschitz());
+    ++generation_;
   }
 
   Sdf2d sdf2d_;
@@ -227,6 +237,8 @@ class Environment {
   std::vector<Cylinder> cylinders_;
   std::vector<SurfaceKind> kinds_;
   std::vector<double> mus_, muk_;
+  double lipschitz_ = 1.0;
+  unsigned long generation_ = 0;
 };
 
 }  // namespace rodsim

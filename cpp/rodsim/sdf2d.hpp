@@ -2,6 +2,8 @@
 // evaluated with a uniform cubic B-spline: C2, so the contact Hessian is continuous, and it
 // reproduces a linear field exactly, so the wall position of a locally straight wall is kept.
 #pragma once
+#include <algorithm>
+#include <cmath>
 #include <vector>
 #include "vec.hpp"
 
@@ -18,12 +20,25 @@ class Sdf2d {
   Sdf2d() = default;
   // values: row-major (rows = y, cols = x); grid point (r, c) at (c * spacing, r * spacing).
   Sdf2d(std::vector<double> values, int rows, int cols, double spacing)
-      : v_(std::move(values)), rows_(rows), cols_(cols), h_(spacing) {}
+      : v_(std::move(values)), rows_(rows), cols_(cols), h_(spacing) {
+    // The B-spline's derivative along x (y) is a convex combination of neighbouring grid
+    // differences along x (y) over h, so |grad| <= |(max |dv_x|, max |dv_y|)| / h everywhere.
+    double lx = 0.0, ly = 0.0;
+    for (int r = 0; r < rows_; ++r)
+      for (int c = 0; c < cols_; ++c) {
+        const double v = v_[static_cast<size_t>(r) * cols_ + c];
+        if (c + 1 < cols_) lx = std::max(lx, std::abs(v_[static_cast<size_t>(r) * cols_ + c + 1] - v));
+        if (r + 1 < rows_) ly = std::max(ly, std::abs(v_[static_cast<size_t>(r + 1) * cols_ + c] - v));
+      }
+    lip_ = std::hypot(lx, ly) / h_;
+  }
 
   bool empty() const { return v_.empty(); }
   double spacing() const { return h_; }
   int rows() const { return rows_; }
   int cols() const { return cols_; }
+  // A Lipschitz constant of the field (a bound on |grad|).
+  double lipschitz() const { return lip_; }
   double max_value() const {
     double m = -1e300;
     for (double x : v_) m = std::max(m, x);
@@ -102,6 +117,7 @@ class Sdf2d {
   std::vector<double> v_;
   int rows_ = 0, cols_ = 0;
   double h_ = 1.0;
+  double lip_ = 0.0;
 };
 
 }  // namespace rodsim

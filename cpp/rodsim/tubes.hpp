@@ -28,6 +28,10 @@ class TubeSet {
     for (const auto& s : segs_) m = std::max({m, s.ra, s.rb});
     return m;
   }
+  // A Lipschitz constant of the value where it is positive (inside a tube, where every tube
+  // with a positive value is listed in the query's cell): the max of the tubes' values, each with
+  // |grad| = sqrt(1 + taper^2) along its side and 1 round its ends.
+  double lipschitz() const { return lip_; }
   double min_radius() const {
     double m = 1e300;
     for (const auto& s : segs_) m = std::min({m, s.ra, s.rb});
@@ -108,6 +112,8 @@ class TubeSet {
       data_[i].ab = ab;
       data_[i].inv_l2 = L2 > 0 ? 1.0 / L2 : 0.0;
       data_[i].axis = L2 > 0 ? Vec3(ab / std::sqrt(L2)) : Vec3::Zero();
+      const double taper = L2 > 0 ? (segs_[i].rb - segs_[i].ra) / std::sqrt(L2) : 0.0;
+      lip_ = std::max(lip_, std::sqrt(1.0 + taper * taper));
     }
     const double rmax = max_radius();
     lo_ = Vec3::Constant(1e300);
@@ -169,6 +175,7 @@ class TubeSet {
   std::vector<SegData> data_;
   Vec3 lo_ = Vec3::Zero();
   double cell_ = 1.0, inv_cell_ = 1.0;
+  double lip_ = 1.0;
   long dims_[3] = {1, 1, 1};
   std::vector<int> start_, items_;
 };

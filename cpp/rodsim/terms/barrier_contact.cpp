@@ -23,20 +23,34 @@ bool BarrierContact::add(const VecX& q, Assembly& a, Record* rec) {
   SurfacePoint sp[Environment::kMaxSurfaces];
   Eigen::Matrix<double, 7, 7> H7;
   const std::vector<Sample>& samples = ctx_.samples;
+  if (last_v_.size() != samples.size() || env_gen_ != env.generation()) {
+    last_p_.assign(samples.size(), Vec3::Zero());
+    last_v_.assign(samples.size(), -std::numeric_limits<double>::infinity());
+    env_gen_ = env.generation();
+  }
+  const double lip = env.lipschitz();
   for (int k = 0; k < static_cast<int>(samples.size()); ++k) {
     const Sample& smp = samples[k];
     const double s = smp.s, r = m.radius[smp.edge];
     const Vec3 p = sample_point(smp, q);
+    // Broad phase (exact): every surface value is lip-Lipschitz where positive, so a sample whose
+    // least value at its last evaluated point exceeds the barrier zone by more than lip times its
+    // motion since is outside the zone of every surface now, and adds nothing.
+    if (last_v_[k] - lip * (p - last_p_[k]).norm() >= r + dhat + 1e-9) continue;
     // One pass over the surfaces: derivatives only of those within the barrier zone (with a margin
     // far above round-off), and no lumen evaluation for a sample well inside the catheter.
     const double zone = r + dhat + 1e-12;
     env.evaluate(p, need_derivs ? zone : -std::numeric_limits<double>::infinity(), sp, zone);
     bool active = false;
+    double least = std::numeric_limits<double>::infinity();
     for (int c = 0; c < ns; ++c) {
       const double d = sp[c].d - r;
       if (!(d > 0.0)) return false;
       if (d < dhat) active = true;
+      least = std::min(least, sp[c].d);
     }
+    last_p_[k] = p;
+    last_v_[k] = least;
     if (!active) continue;
     for (int c = 0; c < ns; ++c) {
       const double d = sp[c].d - r;

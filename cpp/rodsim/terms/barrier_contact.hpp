@@ -26,6 +26,11 @@ class BarrierContact final : public EnergyTerm {
   };
   std::vector<Active> active_;  // of the last Hessian evaluation (capacity reserved once)
   std::vector<double> weight_;  // per position dof block, work space of curve()
+  // Broad phase: per sample, the point of its last surface evaluation and the least surface value
+  // there (-inf: none yet), valid for the environment of generation env_gen_.
+  std::vector<Vec3> last_p_;
+  std::vector<double> last_v_;
+  unsigned long env_gen_ = 0;
 };
 
 }  // namespace rodsim
