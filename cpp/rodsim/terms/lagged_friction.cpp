@@ -20,7 +20,7 @@ bool LaggedFriction::add(const VecX& q, Assembly& a, Record* rec) {
   Eigen::Vector2d gu;
   Eigen::Matrix2d Hu;
   Eigen::Matrix<double, 3, 2> T;
-  Eigen::Matrix<double, 3, 7> J;
+  Eigen::Matrix<double, 7, 7> H7;
   for (int k = 0; k < st.nlag; ++k) {
     const ContactLag& L = st.lag[k];
     if (L.lambda <= 0 || L.mu_s <= 0) continue;
@@ -44,12 +44,19 @@ bool LaggedFriction::add(const VecX& q, Assembly& a, Record* rec) {
       }
     }
     if (hess) {
+      // J^T Hw J for the slip's Jacobian J = [(1 - s) I, c, s I] (dofs x_a, theta, x_b), by blocks.
       const Mat3 Hw = T * Hu * T.transpose();
-      J.setZero();
-      J.block<3, 3>(0, 0) = (1.0 - s) * Mat3::Identity();
-      J.col(3) = L.c;
-      J.block<3, 3>(0, 4) = s * Mat3::Identity();
-      const Eigen::Matrix<double, 7, 7> H7 = J.transpose() * Hw * J;
+      const Vec3 Hc = Hw * L.c;
+      const double s0 = 1.0 - s;
+      H7.block<3, 3>(0, 0) = (s0 * s0) * Hw;
+      H7.block<3, 3>(0, 4) = (s0 * s) * Hw;
+      H7.block<3, 3>(4, 0) = (s0 * s) * Hw;
+      H7.block<3, 3>(4, 4) = (s * s) * Hw;
+      H7.block<3, 1>(0, 3) = s0 * Hc;
+      H7.block<3, 1>(4, 3) = s * Hc;
+      H7.block<1, 3>(3, 0) = s0 * Hc.transpose();
+      H7.block<1, 3>(3, 4) = s * Hc.transpose();
+      H7(3, 3) = L.c.dot(Hc);
       a.add_hessian<7>(smp.idx, H7);
     }
   }
