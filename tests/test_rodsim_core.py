@@ -284,6 +284,33 @@ def test_contact_keeps_every_node_inside_the_lumen():
     assert w.inserted_mm > 10.0  # the wire went somewhere
 
 
+def test_contact_broad_phase_follows_a_new_environment_and_a_restored_state():
+    """The per-sample broad phase (terms/barrier_contact.cpp) skips samples whose last surface value
+    lies further from the barrier zone than their motion since can close (a Lipschitz bound). A held
+    rod 0.3 mm off a tube's axis: no wall force in a 2 mm tube; in a tube of radius r + 0.35 mm
+    (gap 0.05 mm < dhat = 0.1 mm) every node is pushed back towards the axis; moved to the axis
+    (gap 0.35 mm) the force vanishes; restored to the snapshot off the axis it is back."""
+    n = 11
+    x = np.c_[np.linspace(0.0, 10.0, n), np.full(n, 0.3), np.zeros(n)]
+    sim = Simulator(RodDescription.from_material(x, R_MM, E))
+    sim.clamp(range(n), range(n - 1))
+    tube = lambda r_mm: np.array([[-0.01, 0.0, 0.0, 0.02, 0.0, 0.0, r_mm * 1e-3, r_mm * 1e-3]])  # noqa: E731
+
+    def pushed_in_minus_y() -> np.ndarray:
+        assert sim.step(1).ok
+        return -sim.contact_normal_forces[:, 1]
+
+    sim.set_catheter_tubes(tube(2.0))
+    assert np.all(pushed_in_minus_y() == 0.0)
+    sim.set_catheter_tubes(tube(R_MM + 0.35))
+    assert np.all(pushed_in_minus_y() > 1e-4)  # N, each node
+    off_axis = sim.snapshot()
+    sim.set_prescribed_positions(range(n), x - np.array([0.0, 0.3, 0.0]))
+    assert np.all(pushed_in_minus_y() == 0.0)
+    sim.restore(off_axis)
+    assert np.all(pushed_in_minus_y() > 1e-4)
+
+
 def plane_rod(mu_s: float, mu_k: float) -> tuple[Simulator, float]:
     """A 20 mm rod resting on the plane z = 0 under gravity; returns (sim, weight [N])."""
     n = 21
