@@ -27,7 +27,7 @@ from typing import Any, Mapping
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from gwtool.errors import GwtoolError, validation_message
-from gwtool.rodsim.setup import Setup, load_setup, setup_file
+from gwtool.rodsim.setup import Setup, load_setup, named_file
 from gwtool.yamlio import read_mapping, read_text, validate
 
 MAX_PARAMETERS = 32
@@ -129,7 +129,7 @@ class Calibration:
 
 def load_base_setup(name: str | None, folder: Path | None) -> Setup:
     """The base set-up of a calibration file: a bundled preset, or a YAML file (relative to the file's folder)."""
-    path = setup_file(name, folder)
+    path = named_file(name, folder)
     return load_setup(name if path is None else path)
 
 

@@ -196,7 +196,12 @@ class Setup(_Model):
 
         path = Path(path)
         try:
-            return validate(cls, read_mapping(path, what="set-up file"), path, read_text(path))
+            data = read_mapping(path, what="set-up file")
+            wire = data.get("wire")
+            device = named_file(wire.get("device"), path.parent) if isinstance(wire, dict) else None
+            if device is not None:  # a device file named relative to this set-up file's folder
+                data = {**data, "wire": {**wire, "device": str(device)}}
+            return validate(cls, data, path, read_text(path))
         except GwtoolError as exc:
             raise SetupError(str(exc).removeprefix(f"{path}: "), path) from None
 
@@ -281,13 +286,13 @@ def apply_wire_setup(dev: Any, wire: WireSetup) -> Any:
     return dev.model_copy(update={"segments": segments})
 
 
-def setup_file(setup: Any, folder: str | Path | None = None) -> Path | None:
-    """The file a set-up spec names, None for the default (None) or a bundled preset name: a spec that ends in
-    .yaml/.yml or names an existing file. A relative one is taken from `folder` (the folder of the file that
-    gives the spec: a run config, a run folder; None: the working directory)."""
-    if setup is None or isinstance(setup, Setup):
+def named_file(spec: Any, folder: str | Path | None = None) -> Path | None:
+    """The file a preset-or-file spec names (it ends in .yaml/.yml or names an existing file), None for a
+    bundled preset name or anything else. A relative one is taken from `folder` (the folder of the file that
+    gives the spec: a run config, a run folder, a set-up file; None: the working directory)."""
+    if not isinstance(spec, (str, Path)):
         return None
-    s = str(setup)
+    s = str(spec)
     path = Path(s) if folder is None or Path(s).is_absolute() else Path(folder) / s
     return path if s.endswith((".yaml", ".yml")) or path.exists() else None
 
@@ -299,7 +304,7 @@ def load_setup(setup: Any) -> Setup:
     if isinstance(setup, Setup):
         return setup
     if isinstance(setup, (str, Path)):
-        path = setup_file(setup)
+        path = named_file(setup)
         return Setup.preset(str(setup)) if path is None else Setup.from_yaml(path)
     raise SetupError(f"setup: expected a preset name, a YAML file or a Setup, got {type(setup).__name__}")
 

@@ -10,10 +10,11 @@ import yaml
 
 from gwtool.errors import GwtoolError
 from gwtool.fileio import atomic_write_text, check_output_folder
-from gwtool.rodsim.setup import setup_file
+from gwtool.rodsim.setup import named_file
 from gwtool.yamlio import read_mapping, read_text
 
 SETUP_FILE = "setup.yaml"  # the run's copy of the set-up file its config names
+DEVICE_FILE = "device.yaml"  # the run's copy of the device file that set-up names, if any
 
 
 @dataclass
@@ -62,23 +63,40 @@ class RunFolder:
 
     def store_setup(self, config: dict[str, Any]) -> dict[str, Any]:
         """`config` with the set-up file its env.setup names copied into the folder (atomically) and named
-        relative to it; a preset name or no set-up is kept as it is."""
+        relative to it, and the device file that set-up names (if any) beside it as device.yaml; a preset name
+        or no set-up is kept as it is."""
         env = config.get("env")
-        source = setup_file(env.get("setup")) if isinstance(env, dict) else None
+        source = named_file(env.get("setup")) if isinstance(env, dict) else None
         if source is None:
             return config
         if source.resolve() != self.setup.resolve():
             self.path.mkdir(parents=True, exist_ok=True)
-            atomic_write_text(self.setup, read_text(source))
+            text = read_text(source)
+            data = read_mapping(source, "set-up file")
+            wire = data.get("wire")
+            device = named_file(wire.get("device"), source.parent) if isinstance(wire, dict) else None
+            if device is not None:
+                atomic_write_text(self.path / DEVICE_FILE, read_text(device))
+                text = yaml.safe_dump({**data, "wire": {**wire, "device": DEVICE_FILE}}, sort_keys=False)
+            atomic_write_text(self.setup, text)
         return {**config, "env": {**env, "setup": SETUP_FILE}}
 
     def resolve_setup(self, config: dict[str, Any]) -> dict[str, Any]:
         """`config` (as read from config.yaml) with its set-up file named from the folder, wherever the folder
-        now lies. A run's set-up is its own copy: a file outside the folder is refused (GwtoolError)."""
+        now lies. A run's set-up, and the device file it names, are its own copies: a file outside the folder
+        is refused (GwtoolError)."""
         resolved = setup_relative_to(config, self.path)
-        if resolved is not config and not Path(resolved["env"]["setup"]).resolve().is_relative_to(self.path.resolve()):
+        if resolved is config:
+            return config
+        setup = Path(resolved["env"]["setup"])
+        if not setup.resolve().is_relative_to(self.path.resolve()):
             raise GwtoolError(f"env.setup: {config['env']['setup']} lies outside the run folder (a run keeps its "
                               f"set-up inside it, as {SETUP_FILE})", self.config)
+        wire = read_mapping(setup, "set-up file").get("wire") if setup.is_file() else None
+        device = named_file(wire.get("device"), setup.parent) if isinstance(wire, dict) else None
+        if device is not None and not device.resolve().is_relative_to(self.path.resolve()):
+            raise GwtoolError(f"wire.device: {wire['device']} lies outside the run folder (a run keeps its device "
+                              f"file inside it, as {DEVICE_FILE})", setup)
         return resolved
 
     def check_new(self) -> None:
@@ -117,5 +135,5 @@ def setup_relative_to(config: dict[str, Any], folder: str | Path | None) -> dict
     """A config mapping with the set-up file its env.setup names taken from `folder` (the folder of the file that
     holds the config) when relative; the same mapping when it names no file (a preset, the default)."""
     env = config.get("env")
-    path = setup_file(env.get("setup"), folder) if isinstance(env, dict) else None
+    path = named_file(env.get("setup"), folder) if isinstance(env, dict) else None
     return config if path is None else {**config, "env": {**env, "setup": str(path)}}
