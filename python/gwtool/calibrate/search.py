@@ -35,6 +35,7 @@ from gwtool.errors import GwtoolError
 
 STUDY = "calibrate"
 HEARTBEAT_S = 10
+START_WAIT_S = 300.0  # how long workers 1.. wait for worker 0 to take the queued start trial
 MAX_TRIALS_FACTOR = 5  # at most this many trials of any state per completed one asked for (all refused: stop)
 
 
@@ -163,6 +164,12 @@ def _worker(job: Job, db: str, trials: int, index: int, errors: Any) -> None:
             sampler = optuna.samplers.CmaEsSampler(x0=prepared.calibration.start, sigma0=spec.sigma0,
                                                    seed=spec.seed + index, popsize=spec.popsize)
         study = optuna.load_study(study_name=STUDY, storage=storage(Path(db)), sampler=sampler)
+        if index > 0:
+            # On SQLite two workers can pop the same enqueued trial (optuna#4002, #4621): the second one's
+            # tell then fails with "Cannot tell a COMPLETE trial". Worker 0 takes the queued start trial.
+            deadline = time.monotonic() + START_WAIT_S
+            while study.get_trials(deepcopy=False, states=(TrialState.WAITING,)) and time.monotonic() < deadline:
+                time.sleep(0.2)
         stop = [MaxTrialsCallback(trials, states=(TrialState.COMPLETE,)),
                 MaxTrialsCallback(MAX_TRIALS_FACTOR * trials + 10, states=None)]
         with warnings.catch_warnings():
