@@ -108,7 +108,8 @@ def noise_level(n: np.ndarray, where: np.ndarray) -> np.ndarray:
     if not where.any():
         return np.zeros_like(res)
     glob = float(1.4826 * np.median(res[where]))
-    # the median of |res| is ~0.674 of its mean for Gaussian noise: mean-based windows, rescaled
+    # windows average |res| (a median per window would be costly); for Gaussian noise of std sigma,
+    # mean |res| = 0.7979 sigma (median |res| = 0.6745 sigma, the global estimate's 1.4826 = 1 / 0.6745)
     w = where.astype(np.float32)
     side = max(n.shape) / 10.0
     local = wide_blur(res * w, side) / np.maximum(wide_blur(w, side), 1e-6)
