@@ -45,8 +45,8 @@ class ExpertConfig:
     # turning ~100 deg within 30 mm, as into rca3d's RV branch, because it counts the 45-deg tip bend.
     fold_window: int = 3
     fold_progress_px: float = 1.5
-    back_steps: int = 3
-    max_back_steps: int = 25
+    back_steps: int = 3  # retreat when stuck; doubled at each stall without new progress along the path,
+    max_back_steps: int = 25  # up to this, so a deterministic retreat-and-retry cannot repeat itself forever
     max_trials: int = 150  # per episode; beyond it the expert falls back to the heading rule (bounds its cost)
 
 
@@ -93,6 +93,8 @@ class ScriptedExpert:
         self._backing = 0
         self._episode_trials = 0
         self._last_action: int | None = None
+        self._best_s = -np.inf  # furthest point along the path reached this episode
+        self._stalls = 0  # retreats since it last improved
 
     def _geometry(self) -> _PathGeometry:
         spec = self.env.task_spec
@@ -185,7 +187,7 @@ class ScriptedExpert:
             return [ROTATE] * kb + [BACKWARD] * cfg.trial_forwards
         if score < 1e5:
             return [ROTATE] * k + [FORWARD]
-        return [BACKWARD] * cfg.back_steps + [_TRIAL]
+        return [BACKWARD] * self._retreat(cfg.back_steps) + [_TRIAL]
 
     # -- policy ---------------------------------------------------------------------------------
     def act(self) -> int:
@@ -202,6 +204,8 @@ class ScriptedExpert:
         i, _ = g.project(tip)
         if self._last_action == FORWARD:
             self._forward_progress.append(g.s[i])
+        if g.s[i] > self._best_s + self.config.stuck_progress_px:
+            self._best_s, self._stalls = g.s[i], 0
         if self._plan:
             a = self._plan.popleft()
             if a != _TRIAL:
@@ -215,14 +219,21 @@ class ScriptedExpert:
         self._backing = 0
         fp = self._forward_progress
         if flags.folded and not (len(fp) > cfg.fold_window and fp[-1] - fp[-1 - cfg.fold_window] >= cfg.fold_progress_px):
-            return self._start_plan([BACKWARD] * (2 * cfg.back_steps))
+            return self._start_plan([BACKWARD] * self._retreat(2 * cfg.back_steps))
         if len(fp) > cfg.stuck_window and fp[-1] - fp[0] < cfg.stuck_progress_px:
-            return self._start_plan([BACKWARD] * cfg.back_steps + [_TRIAL])
+            return self._start_plan([BACKWARD] * self._retreat(cfg.back_steps) + [_TRIAL])
         aligned = float(self._heading() @ self._desired(g)) >= cfg.align_cos
         near_terminal = len(spec.terminals_px) and np.min(np.linalg.norm(spec.terminals_px - tip, axis=1)) < cfg.danger_px
         if aligned and not near_terminal:
             return FORWARD
         return self._start_plan(self._rotation_plan(g))
+
+    def _retreat(self, steps: int) -> int:
+        """Backward commands for a retreat of nominally `steps`: doubled at each stall since the tip last
+        gained along the path, so retries start from new states instead of cycling through the same ones."""
+        n = min(steps << min(self._stalls, 8), self.config.max_back_steps)
+        self._stalls += 1
+        return n
 
     def _desired(self, g: _PathGeometry) -> np.ndarray:
         """Unit direction from the tip to the path point a little ahead of its projection."""
