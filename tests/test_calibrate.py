@@ -3,6 +3,7 @@ field bounds, common random numbers, identifiability at known set-up values, and
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import signal
@@ -214,8 +215,8 @@ def test_calibrated_setup_is_accepted_by_train_eval_demo_and_navigate(recovery, 
 
 @pytest.mark.slow
 def test_interrupt_keeps_trials_and_resume_continues(tmp_path):
-    """Ctrl-C (SIGINT to the process group, as a terminal sends it) keeps the finished trials; --resume
-    continues the same study to the asked number of completed trials."""
+    """Ctrl-C (SIGINT to the process group, as a terminal sends it), twice, keeps the finished trials with
+    no traceback; --resume continues the same study to the asked number of completed trials."""
     import optuna
 
     log, cal = _recovery_case(tmp_path, {}, {"phantom.depth_mm": (1.5, 5.0, 3.0)}, 1, 20)
@@ -240,6 +241,9 @@ def test_interrupt_keeps_trials_and_resume_continues(tmp_path):
         time.sleep(0.5)
     assert proc.poll() is None, proc.communicate()[1][-2000:]  # still running when two trials are in
     os.killpg(proc.pid, signal.SIGINT)
+    time.sleep(0.5)
+    with contextlib.suppress(ProcessLookupError):
+        os.killpg(proc.pid, signal.SIGINT)  # an impatient second Ctrl-C: still a clean stop, nothing lost
     out, err = proc.communicate(timeout=120)
     kept = done()
     assert proc.returncode == 130, err

@@ -97,12 +97,17 @@ def optimise(job: Job, prepared: Prepared, db: Path, trials: int, workers: int =
     except KeyboardInterrupt:
         # A terminal's Ctrl-C reaches every worker (one process group); a signal sent to this process
         # alone is passed on. Each worker stops after its running command, its trial marked failed.
-        for p in procs:
-            p.join(timeout=2)
-            if p.is_alive():
-                os.kill(p.pid, signal.SIGINT)
-        for p in procs:
-            p.join(timeout=60)
+        # A second Ctrl-C during this bounded shutdown is ignored rather than cutting it short.
+        previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+        try:
+            for p in procs:
+                p.join(timeout=2)
+                if p.is_alive():
+                    os.kill(p.pid, signal.SIGINT)
+            for p in procs:
+                p.join(timeout=60)
+        finally:
+            signal.signal(signal.SIGINT, previous)
         raise Interrupted(len(completed(study))) from None
     finally:
         for p in procs:
@@ -150,8 +155,12 @@ def _worker(job: Job, db: str, trials: int, index: int, errors: Any) -> None:
     interrupted = []
 
     def on_sigint(signum: int, frame: Any) -> None:
+        # Only the first Ctrl-C interrupts: the parent passes SIGINT on to a worker still alive after 2 s,
+        # and a second KeyboardInterrupt inside Optuna's clean-up of the stopped trial (slow under load)
+        # or after this function returned would print a traceback from multiprocessing's bootstrap.
         interrupted.append(signum)
-        raise KeyboardInterrupt
+        if len(interrupted) == 1:
+            raise KeyboardInterrupt
 
     signal.signal(signal.SIGINT, on_sigint)
     try:
