@@ -1,4 +1,5 @@
-"""physics.md "Public validation cases" 1-9 through the low-level rodsim API, each with its tolerance.
+"""physics.md "Public validation cases" 1-9 through the low-level rodsim API, each with its tolerance, and
+case 10, Euler's buckling load of a column pushed through its drive.
 
 Analytic references are computed here: Euler-Bernoulli formulas, the clamped elastica by scipy's
 solve_bvp (checked against physics.md's table), circles of pure bending, Michell's threshold, the
@@ -424,3 +425,35 @@ def test_case9_first_mode_frequency_and_numerical_decay(dt):
           f"(backward Euler estimate w^2 h / 2 = {omega**2 * dt / 2:.3f} 1/s) at dt = {dt}")
     assert freq == pytest.approx(f1, rel=0.01)
     assert decay == pytest.approx(omega**2 * dt / 2, rel=0.3)
+
+
+# ---------------------------------------------------------------- case 10
+def test_case10_pushed_column_buckles_near_eulers_load():
+    """A 50 mm column clamped at its far end and pushed through the drive (which holds its angle: clamped-
+    clamped) inside a 0.9 mm tube buckles at Euler's load P = 4 pi^2 EI / L^2 (24.3 N): straight below 0.9 P,
+    bent sideways by 1.3 P. The column starts with a 1e-3 mm half-sine imperfection and is pushed 2 um per
+    command (about 5 % of P). The solver must leave the straight, unstable equilibrium, not converge onto it:
+    the tolerance's upper side is wide because main's Newton leaves it at 1.20 P (issue 12); a solver that
+    holds it to 1.62 P (the exact stretch Hessian with a projection fallback) fails here."""
+    from gwtool.rodsim.lumen import TubeTree
+
+    length, n = 50.0, 50
+    x = np.linspace(0.0, length, n + 1)
+    pos = np.c_[x, 1e-3 * np.sin(np.pi * x / length), np.zeros_like(x)]
+    sim = Simulator(make_desc(np.c_[x, 0 * x, 0 * x], positions_mm=pos, straight_rest=True), SimParams())
+    axis = np.array([[-30.0, 0.0, 0.0], [length + 5.0, 0.0, 0.0]])
+    sim.set_lumen(TubeTree([axis], [np.array([0.9, 0.9])]))
+    sim.set_drive(axis, 30.0, 2)
+    sim.clamp([n])
+    euler = 4.0 * math.pi**2 * section(R_WIRE)["EI"] / (length * 1e-3) ** 2
+    straight_max, bent_at = 0.0, None
+    for _ in range(60):
+        res = sim.command(0.002, 0.0, 1, 0.1)
+        assert res.ok, res
+        load = -float(sim.reaction_forces()[n][0])
+        if np.abs(sim.positions[:, 1:]).max() > 0.1:
+            bent_at = load
+            break
+        straight_max = load
+    assert straight_max >= 0.9 * euler, (straight_max, euler)
+    assert bent_at is not None and straight_max <= 1.3 * euler, (straight_max, bent_at, euler)
