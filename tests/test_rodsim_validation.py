@@ -433,8 +433,8 @@ def test_case10_pushed_column_buckles_near_eulers_load():
     clamped) inside a 0.9 mm tube buckles at Euler's load P = 4 pi^2 EI / L^2 (24.3 N): straight below 0.9 P,
     bent sideways by 1.3 P. The column starts with a 1e-3 mm half-sine imperfection and is pushed 2 um per
     command (about 5 % of P). The solver must leave the straight, unstable equilibrium, not converge onto it:
-    the tolerance's upper side is wide because main's Newton leaves it at 1.20 P (issue 12); a solver that
-    holds it to 1.62 P (the exact stretch Hessian with a projection fallback) fails here."""
+    the tolerance's upper side is wide because rodsim's Newton leaves it only at 1.20 P (open, issue 12); a
+    solver that holds it to 1.62 P (the exact stretch Hessian with a projection fallback) fails here."""
     from gwtool.rodsim.lumen import TubeTree
 
     length, n = 50.0, 50
