@@ -276,3 +276,42 @@ def test_a_study_resumes_only_with_the_same_inputs(tmp_path):
     assert second != first
     (tmp_path / "base.yaml").write_text(base.replace("mu_s: 0.10", "mu_s: 0.12", 1))
     assert job.fingerprint() not in (first, second)
+
+
+def test_a_new_study_appears_whole(tmp_path, monkeypatch):
+    """The study is built beside OUT/study.db and renamed into place: a reader polling study.db (a dashboard,
+    a script) never meets a half-made schema, whose CREATE TABLE race stopped the search; a failed creation
+    leaves nothing behind."""
+    import optuna
+
+    from gwtool.calibrate import search
+    from gwtool.calibrate.job import Job, prepare
+
+    log, cal = _recovery_case(tmp_path, {}, {"phantom.depth_mm": (1.5, 5.0, 3.0)}, 1, 5)
+    job = Job(str(cal), str(log))
+    prepared = prepare(job)
+    db = tmp_path / "out" / "study.db"
+    db.parent.mkdir()
+    made = optuna.create_study
+    seen = []
+
+    def create_study(**kw):
+        seen.append(db.exists())
+        return made(**kw)
+
+    monkeypatch.setattr(search.optuna, "create_study", create_study)
+    study = search.open_study(job, prepared, db, False)
+    assert seen == [False] and db.exists()
+    assert [p.name for p in db.parent.iterdir()] == ["study.db"]
+    again = optuna.load_study(study_name=search.STUDY, storage=f"sqlite:///{db}")
+    assert again.user_attrs["parameters"] == ["phantom.depth_mm"] and len(study.trials) == 1
+
+    def broken(**kw):
+        raise RuntimeError("disk full")
+
+    monkeypatch.setattr(search.optuna, "create_study", broken)
+    other = tmp_path / "other" / "study.db"
+    other.parent.mkdir()
+    with pytest.raises(RuntimeError, match="disk full"):
+        search.open_study(job, prepared, other, False)
+    assert list(other.parent.iterdir()) == []

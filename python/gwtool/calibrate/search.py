@@ -14,10 +14,12 @@ deterministic given the seed; with several, the order in which trials finish var
 
 from __future__ import annotations
 
+import contextlib
 import multiprocessing
 import os
 import queue
 import signal
+import tempfile
 import time
 import warnings
 from pathlib import Path
@@ -32,6 +34,7 @@ from gwtool.calibrate.job import Job, Prepared, prepare
 from gwtool.calibrate.parameters import InvalidCandidate
 from gwtool.calibrate.report import stats_to_json
 from gwtool.errors import GwtoolError
+from gwtool.fileio import remove_stale_temps
 
 STUDY = "calibrate"
 HEARTBEAT_S = 10
@@ -70,11 +73,27 @@ def open_study(job: Job, prepared: Prepared, db: Path, resume: bool) -> Any:
         if study.user_attrs.get("fingerprint") != job.fingerprint():
             raise GwtoolError("--resume: the study was made from another calibration file, target or model", db)
         return study
-    study = optuna.create_study(study_name=STUDY, storage=storage(db), direction="minimize")
-    study.set_user_attr("fingerprint", job.fingerprint())
-    study.set_user_attr("parameters", [p.path for p in prepared.calibration.parameters])
-    study.enqueue_trial(prepared.calibration.start, user_attrs={"role": "start"})
-    return study
+    # The study is built in a temp file and renamed into place, so `study.db` appears whole: a reader
+    # (optuna-dashboard, a script polling it) that opens it while SQLite's schema is being created would
+    # otherwise race Optuna's CREATE TABLE ("table studies already exists") and stop the search.
+    db.parent.mkdir(parents=True, exist_ok=True)
+    remove_stale_temps(db)
+    fd, tmp = tempfile.mkstemp(prefix=f".{db.name}.", suffix=".tmp", dir=db.parent)
+    os.close(fd)
+    try:
+        store = storage(Path(tmp))
+        study = optuna.create_study(study_name=STUDY, storage=store, direction="minimize")
+        study.set_user_attr("fingerprint", job.fingerprint())
+        study.set_user_attr("parameters", [p.path for p in prepared.calibration.parameters])
+        study.enqueue_trial(prepared.calibration.start, user_attrs={"role": "start"})
+        store.remove_session()
+        store.engine.dispose()
+        os.replace(tmp, db)
+    except BaseException:
+        with contextlib.suppress(FileNotFoundError):
+            os.unlink(tmp)
+        raise
+    return optuna.load_study(study_name=STUDY, storage=storage(db))
 
 
 def completed(study: Any) -> list[Any]:
