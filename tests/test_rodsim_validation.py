@@ -320,7 +320,7 @@ def test_case6_capstan_sliding(mu, mu_s, expected):
 def test_case6_capstan_holding(side, factor, holds):
     """Both ends under dead loads W and W * factor * exp(side mu_s theta): still while the ratio lies inside
     exp(+-mu_s theta) (0.9 exp(mu_s pi) is above exp(mu_k pi): static friction, not kinetic, must hold),
-    slides beyond. Rod density 1e4 kg/m^3: light enough that the loads settle it onto the cylinder
+    slides beyond, at once. Rod density 1e4 kg/m^3: light enough that the loads settle it onto the cylinder
     without an inertial slip, heavy enough that a slide stays slow (1e3 flies off the cylinder within
     a few steps, 1e5 slips while settling; see the report)."""
     mu_s, mu_k = 0.3, 0.2
@@ -331,16 +331,20 @@ def test_case6_capstan_holding(side, factor, holds):
     f[0, 1] = -w
     f[-1, 1] = -w * factor * math.exp(side * mu_s * math.pi)
     sim.set_node_forces(f)
-    assert sim.step(50).ok  # settle onto the cylinder
-    y0 = sim.positions[-1, 1]
-    res = sim.step(20)
-    assert res.ok, f"capstan step failed and rolled back: {res}"
-    moved = abs(sim.positions[-1, 1] - y0)
-    print(f"case 6 holding at {factor} exp({side} mu_s pi): right end moved {moved:.5f} mm in 20 ms")
     if holds:  # static friction holds: less than one slip tolerance in total, no creep
+        assert sim.step(50).ok  # settle onto the cylinder
+        y0 = sim.positions[-1, 1]
+        res = sim.step(20)
+        assert res.ok, f"capstan step failed and rolled back: {res}"
+        moved = abs(sim.positions[-1, 1] - y0)
         assert moved < FRICTION_EPS_MM
-    else:
-        assert moved > 1.0
+    else:  # slides from the start, measured while it still lies on the cylinder (it leaves it within 20 ms)
+        y0 = sim.positions[-1, 1]
+        res = sim.step(10)
+        assert res.ok, f"capstan step failed and rolled back: {res}"
+        moved = abs(sim.positions[-1, 1] - y0)
+        assert moved > 1.0 and res.max_wall_force > 0.0
+    print(f"case 6 holding at {factor} exp({side} mu_s pi): right end moved {moved:.5f} mm")
 
 
 # ---------------------------------------------------------------- case 7
