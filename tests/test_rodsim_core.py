@@ -108,6 +108,25 @@ def test_banded_ldlt_solves_like_dense():
         _rodsim.banded_solve(-A, b, rhs)
 
 
+def test_banded_ldlt_gives_a_direction_of_negative_curvature():
+    """A failed LDL^T at pivot k gives v = L^-T e_k (zero below k) with v'Av = D_kk < 0: the descent
+    direction the solver leaves a saddle along; a positive definite matrix gives none."""
+    rng = np.random.default_rng(4)
+    n, b = 60, 10
+    A = np.zeros((n, n))
+    for i in range(n):
+        for j in range(max(0, i - b), i + 1):
+            A[i, j] = A[j, i] = rng.normal()
+    A += 25.0 * np.eye(n)
+    v, curvature = _rodsim.banded_negative_curvature(A, b)
+    assert curvature == math.inf and not v.any()
+    A[40, 40] -= 60.0  # one soft mode: indefinite from row 40 on
+    assert np.linalg.eigvalsh(A)[0] < 0
+    v, curvature = _rodsim.banded_negative_curvature(A, b)
+    assert curvature < 0 and v[40] == 1.0 and not v[41:].any()
+    assert float(v @ A @ v) == pytest.approx(curvature, rel=1e-10)
+
+
 def test_rest_shape_has_zero_elastic_gradient():
     sim = Simulator(angled_wire())
     assert np.abs(sim.elastic_gradient()).max() < 1e-12

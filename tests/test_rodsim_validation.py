@@ -1,5 +1,5 @@
 """physics.md "Public validation cases" 1-9 through the low-level rodsim API, each with its tolerance, and
-case 10, Euler's buckling load of a column pushed through its drive.
+case 10, Euler's buckling loads of a column pushed through its drive (clamped-pinned, clamped-clamped).
 
 Analytic references are computed here: Euler-Bernoulli formulas, the clamped elastica by scipy's
 solve_bvp (checked against physics.md's table), circles of pure bending, Michell's threshold, the
@@ -432,13 +432,16 @@ def test_case9_first_mode_frequency_and_numerical_decay(dt):
 
 
 # ---------------------------------------------------------------- case 10
-def test_case10_pushed_column_buckles_near_eulers_load():
-    """A 50 mm column clamped at its far end and pushed through the drive (which holds its angle: clamped-
-    clamped) inside a 0.9 mm tube buckles at Euler's load P = 4 pi^2 EI / L^2 (24.3 N): straight below 0.9 P,
-    bent sideways by 1.3 P. The column starts with a 1e-3 mm half-sine imperfection and is pushed 2 um per
-    command (about 5 % of P). The solver must leave the straight, unstable equilibrium, not converge onto it:
-    the tolerance's upper side is wide because rodsim's Newton leaves it only at 1.20 P (open, issue 12); a
-    solver that holds it to 1.62 P (the exact stretch Hessian with a projection fallback) fails here."""
+@pytest.mark.parametrize("far_end, k_l", [("pinned", 4.493409), ("clamped", 2.0 * math.pi)])
+def test_case10_pushed_column_buckles_at_eulers_load(far_end, k_l):
+    """A 50 mm column in a 0.9 mm tube, held by the drive at its base (its first edge on the axis: clamped),
+    its far end pinned (node held) or clamped (last edge held), pushed 1 um per command (2.6 % of the clamped
+    load): Euler's load is P = (kL)^2 EI / L^2 with kL = 4.4934 (the root of tan kL = kL, clamped-pinned; 12.4 N)
+    or 2 pi (clamped-clamped; 24.3 N) (Timoshenko & Gere, Theory of Elastic Stability, 2.4-2.5). Straight up to
+    0.95 P, bent sideways by 1.08 P, and on the post-buckling plateau (0.05-0.3 mm sideways, before the
+    wall) the load stays within -3 % / +6 % of P: for small deflections the elastica's load rises only with
+    (deflection / L)^2. The straight column past P is an equilibrium by symmetry, a saddle: the solver must
+    leave it, not converge onto it."""
     from gwtool.rodsim.lumen import TubeTree
 
     length, n = 50.0, 50
@@ -448,16 +451,22 @@ def test_case10_pushed_column_buckles_near_eulers_load():
     axis = np.array([[-30.0, 0.0, 0.0], [length + 5.0, 0.0, 0.0]])
     sim.set_lumen(TubeTree([axis], [np.array([0.9, 0.9])]))
     sim.set_drive(axis, 30.0, 2)
-    sim.clamp([n])
-    euler = 4.0 * math.pi**2 * section(R_WIRE)["EI"] / (length * 1e-3) ** 2
-    straight_max, bent_at = 0.0, None
-    for _ in range(60):
-        res = sim.command(0.002, 0.0, 1, 0.1)
+    sim.clamp([n] if far_end == "pinned" else [n - 1, n])
+    euler = k_l**2 * section(R_WIRE)["EI"] / (length * 1e-3) ** 2
+    straight_max, bent_at, plateau = 0.0, None, []
+    for _ in range(70):
+        res = sim.command(0.001, 0.0, 1, 0.1)
         assert res.ok, res
-        load = -float(sim.reaction_forces()[n][0])
-        if np.abs(sim.positions[:, 1:]).max() > 0.1:
+        load = -float(sim.reaction_forces()[n - 1 :].sum(axis=0)[0])  # the far end's held nodes
+        lateral = np.abs(sim.positions[:, 1:]).max()
+        if lateral < 0.01 and bent_at is None:
+            straight_max = load
+        elif lateral > 0.05 and bent_at is None:
             bent_at = load
+        if 0.05 < lateral < 0.3:
+            plateau.append(load)
+        if lateral >= 0.3:
             break
-        straight_max = load
-    assert straight_max >= 0.9 * euler, (straight_max, euler)
-    assert bent_at is not None and straight_max <= 1.3 * euler, (straight_max, bent_at, euler)
+    assert straight_max >= 0.95 * euler, (straight_max, euler)
+    assert bent_at is not None and straight_max <= 1.08 * euler, (straight_max, bent_at, euler)
+    assert len(plateau) >= 2 and 0.97 * euler <= min(plateau) and max(plateau) <= 1.06 * euler, (plateau, euler)

@@ -5,6 +5,7 @@
 #pragma once
 #include <Eigen/Cholesky>
 #include <array>
+#include <limits>
 #include "banded_ldlt.hpp"
 #include "vec.hpp"
 
@@ -48,6 +49,12 @@ class Assembly {
   void pin(int i);
   // Factor H + shift I; false on a non-positive pivot (the caller regularises).
   bool factor(double shift);
+  // After a failed factor(): v with v^T (H + shift I) v = the returned value <= 0 (banded only;
+  // +inf when there is none: the last factor() succeeded, or the matrix is dense).
+  double negative_curvature(VecX& v) const {
+    if (!banded_) return std::numeric_limits<double>::infinity();
+    return band_.negative_curvature(v);
+  }
   // x <- (H + shift I)^-1 x with the last successful factorisation.
   void solve(VecX& x);
   double max_abs_diagonal() const;

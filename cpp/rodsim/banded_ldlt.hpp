@@ -4,6 +4,7 @@
 #pragma once
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <vector>
 
 namespace rodsim {
@@ -51,6 +52,25 @@ class BandedLDLT {
     return factor_impl<0>(shift, rel_tol);
   }
 
+  // After a factor() that failed at pivot k with value D_kk <= 0: v = L^-T e_k on rows 0..k, zero
+  // below, so v^T (A + shift I) v = D_kk (the leading block is L D L^T with that pivot). That is a
+  // direction of non-positive curvature, the leading sub-structure's softest mode with the rest
+  // held (Gill & Murray 1974; More & Sorensen 1979). Returns D_kk, or +inf if the last factor()
+  // succeeded or its failed pivot was not finite.
+  template <class Vec>
+  double negative_curvature(Vec& v) const {
+    for (int i = 0; i < n_; ++i) v[i] = 0.0;
+    if (failed_row_ < 0 || !std::isfinite(failed_pivot_)) return std::numeric_limits<double>::infinity();
+    const int k = failed_row_;
+    v[k] = 1.0;
+    for (int i = k - 1; i >= 0; --i) {
+      double s = 0.0;
+      for (int m = i + 1; m <= std::min(k, i + b_); ++m) s -= l_[static_cast<size_t>(m) * w_ + (i - m + b_)] * v[m];
+      v[i] = s;
+    }
+    return failed_pivot_;
+  }
+
   // Solve (L D L^T) x = rhs in place.
   template <class Vec>
   void solve(Vec& x) const {
@@ -87,6 +107,7 @@ class BandedLDLT {
   template <int B>
   bool factor_impl(double shift, double rel_tol) {
     const int b = B > 0 ? B : b_, w = b + 1;
+    failed_row_ = -1;
     for (int i = 0; i < n_; ++i) {
       const int j0 = std::max(0, i - b);
       double* li = &l_[static_cast<size_t>(i) * w];
@@ -104,7 +125,11 @@ class BandedLDLT {
         li[j - i + b] = lij;
         di -= lij * s;
       }
-      if (!(di > rel_tol * std::abs(aii)) || !std::isfinite(di)) return false;
+      if (!(di > rel_tol * std::abs(aii)) || !std::isfinite(di)) {
+        failed_row_ = i;
+        failed_pivot_ = di;
+        return false;
+      }
       d_[i] = di;
       dinv_[i] = 1.0 / di;
       li[b] = 1.0;
@@ -113,6 +138,8 @@ class BandedLDLT {
   }
 
   int n_ = 0, b_ = 0, w_ = 1;
+  int failed_row_ = -1;        // the pivot the last factor() stopped at (-1: it succeeded)
+  double failed_pivot_ = 0.0;  // its value D_kk
   std::vector<double> a_, l_, d_, dinv_, tmp_;
 };
 

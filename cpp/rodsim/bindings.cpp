@@ -58,6 +58,21 @@ PYBIND11_MODULE(_rodsim, m) {
         return rhs;
       },
       py::arg("A"), py::arg("half_bandwidth"), py::arg("rhs"));
+  m.def(
+      "banded_negative_curvature",
+      [](const Eigen::MatrixXd& A, int half_bandwidth) {
+        // The direction of negative curvature a failed LDL^T gives (exposed for tests): (v, v'Av),
+        // or v = 0 and +inf when A is positive definite.
+        const int n = static_cast<int>(A.rows());
+        BandedLDLT band(n, half_bandwidth);
+        for (int i = 0; i < n; ++i)
+          for (int j = std::max(0, i - half_bandwidth); j <= i; ++j) band.at(i, j) = A(i, j);
+        band.factor();
+        Eigen::VectorXd v(n);
+        const double curvature = band.negative_curvature(v);
+        return py::make_tuple(v, curvature);
+      },
+      py::arg("A"), py::arg("half_bandwidth"));
 
   py::class_<SimParams>(m, "SimParams")
       .def(py::init<>())

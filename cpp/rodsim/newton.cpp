@@ -9,6 +9,9 @@ namespace rodsim {
 
 namespace {
 constexpr double kInf = std::numeric_limits<double>::infinity();
+constexpr int kMaxSaddleEscapes = 4;   // per solve: each lowers E, the bound only caps the work
+constexpr double kSaddleSlope = 1e-2;  // |g.v| / |v'Hv| at most this at a saddle (v at the step cap)
+constexpr int kSaddleHalvings = 9;     // a buckling mode lowers E within 1/256 of the step cap (3.9 um)
 
 // RODSIM_DEBUG=1 prints every Newton iteration to stderr (read once).
 bool debug_enabled() {
@@ -20,7 +23,7 @@ bool debug_enabled() {
 NewtonSolver::NewtonSolver(const SimParams& p, Potential& potential, Assembly& assembly, std::vector<char> angle_dof)
     : p_(p), pot_(potential), a_(assembly), angle_(std::move(angle_dof)) {
   const int n = static_cast<int>(angle_.size());
-  q_ = dq_ = qtrial_ = qexp_ = c_ = VecX::Zero(n);
+  q_ = dq_ = qtrial_ = qexp_ = c_ = nc_ = VecX::Zero(n);
 }
 
 bool NewtonSolver::direction() {
@@ -51,6 +54,61 @@ bool NewtonSolver::direction() {
   return dq_.allFinite();
 }
 
+bool NewtonSolver::at_saddle(const std::vector<int>& pinned) {
+  // The assembled Hessian (that of the last direction, at q_ to within the converged step) is the
+  // projected one; the exact one differs by the terms' remainders. Its LDL^T fails at a saddle.
+  pot_.add_exact_remainder(q_, a_);
+  for (int i : pinned) a_.pin(i);
+  if (a_.factor(0.0)) return false;
+  nc_curvature_ = a_.negative_curvature(nc_);
+  return nc_curvature_ < 0.0;
+}
+
+bool NewtonSolver::leave_saddle(double& E, const std::vector<int>& pinned) {
+  // Newton's step on the projected Hessian vanishes at a saddle, so it would stop there. Along
+  // nc_ (nc' H nc = D_kk < 0) the energy falls to second order: E(q + a v) ~ E + a g.v +
+  // a^2/2 v'Hv with v signed downhill and scaled to the step cap, then backtracked (Armijo on
+  // that model; More & Sorensen 1979). The decrease must stand above round-off of E.
+  for (int i : pinned) nc_[i] = 0.0;
+  const int n = static_cast<int>(q_.size());
+  double mx = 0, mt = 0;
+  for (int i = 0; i < n; ++i) {
+    const double v = std::abs(nc_[i]);
+    if (angle_[i]) mt = std::max(mt, v);
+    else mx = std::max(mx, v);
+  }
+  if (!(mx > 0.0 || mt > 0.0)) return false;
+  const double sc = mx > 0.0 ? p_.max_step / mx : 0.1 / mt;
+  const double curvature = nc_curvature_ * sc * sc;
+  E = pot_.evaluate(q_, a_, true, false);  // the gradient at q_
+  if (!std::isfinite(E)) return false;
+  const double gv = sc * a_.gradient().dot(nc_);
+  // A saddle is stationary along v: where the gradient along v is not small against the curvature,
+  // Newton stopped on a stiff model (a barrier), not at a saddle.
+  bool left = false;
+  if (std::abs(gv) <= kSaddleSlope * std::abs(curvature)) {
+    const double sign = gv > 0.0 ? -1.0 : 1.0;
+    double alpha = 1.0;
+    for (int ls = 0; ls < kSaddleHalvings && !left; ++ls, alpha *= 0.5) {
+      qtrial_ = q_ + (sign * alpha * sc) * nc_;
+      const double model = -alpha * std::abs(gv) + 0.5 * alpha * alpha * curvature;
+      const double Et = pot_.evaluate(qtrial_, a_, false, false);
+      left = std::isfinite(Et) && Et <= E + 1e-4 * model && E - Et > 1e-10 * std::abs(E);
+      if (left && debug_enabled())
+        std::fprintf(stderr, "saddle: left along negative curvature %.3e (g.v %.3e), alpha %g, E %.9e -> %.9e\n",
+                     curvature, gv, alpha, E, Et);
+    }
+  }
+  if (!left) {
+    pot_.prepare(q_);  // the trials moved the frames
+    return false;
+  }
+  q_ = qtrial_;
+  pot_.accept();
+  E = pot_.evaluate(q_, a_, true, true);
+  return std::isfinite(E);
+}
+
 bool NewtonSolver::solve(const VecX& start, const VecX* guess, const std::vector<int>& pinned,
                          const VecX& pinned_values, int max_iterations, int& iterations) {
   double E = kInf;
@@ -67,6 +125,7 @@ bool NewtonSolver::solve(const VecX& start, const VecX* guess, const std::vector
   if (!std::isfinite(E)) return false;
   const int n = static_cast<int>(q_.size());
   VecX& g = a_.gradient();
+  int escapes = 0;  // saddles left in this solve
   for (int it = 0; it < max_iterations; ++it) {
     ++iterations;
     for (int i : pinned) a_.pin(i);
@@ -107,8 +166,13 @@ bool NewtonSolver::solve(const VecX& start, const VecX* guess, const std::vector
       alpha *= 0.5;
     }
     if (!accepted) {
-      // Within round-off of the minimum: keep q_ as the solution.
-      return conv || (mx < 100.0 * p_.tol_x && mt < 100.0 * p_.tol_theta);
+      // Within round-off of the minimum: keep q_ as the solution, unless it is a saddle.
+      const bool done = conv || (mx < 100.0 * p_.tol_x && mt < 100.0 * p_.tol_theta);
+      if (done && escapes < kMaxSaddleEscapes && at_saddle(pinned) && leave_saddle(E, pinned)) {
+        ++escapes;
+        continue;
+      }
+      return done;
     }
     if (derivs && p_.expand_steps > 0 && g.dot(dq_) < 0.5 * gd) {
       // The energy still falls at more than half its initial rate at the end of the full step:
@@ -138,7 +202,13 @@ bool NewtonSolver::solve(const VecX& start, const VecX* guess, const std::vector
       std::fprintf(stderr, "it %d E %.6e gd %.3e alpha %g mx %.3e mt %.3e\n", it, E, gd, alpha, mx, mt);
     q_ = qtrial_;
     pot_.accept();
-    if (conv) return true;
+    if (conv) {
+      if (escapes < kMaxSaddleEscapes && at_saddle(pinned) && leave_saddle(E, pinned)) {
+        ++escapes;
+        continue;
+      }
+      return true;
+    }
     if (derivs) {
       E = Et;
       continue;

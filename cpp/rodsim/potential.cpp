@@ -38,6 +38,10 @@ void Potential::accept() {
   for (auto& t : terms_) t->accept();
 }
 
+void Potential::add_exact_remainder(const VecX& q, Assembly& a) {
+  for (auto& t : terms_) t->add_exact_remainder(q, a);
+}
+
 bool Potential::curve(const VecX& dq, VecX& c) {
   c.setZero();
   for (auto& t : terms_) t->curve(dq, c);

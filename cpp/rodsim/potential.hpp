@@ -29,6 +29,8 @@ class Potential {
   double evaluate(const VecX& q, Assembly& a, bool gradient, bool hessian, Record* rec = nullptr,
                   unsigned kinds = kAllTerms);
   void accept();
+  // Every term's exact minus assembled Hessian at q into a (EnergyTerm::add_exact_remainder).
+  void add_exact_remainder(const VecX& q, Assembly& a);
   // c = the terms' second-order correction of the step dq (EnergyTerm::curve); false if it is zero.
   bool curve(const VecX& dq, VecX& c);
   // The committed state s (q and v updated): its frames become those of the last evaluation and

@@ -9,6 +9,7 @@ class Stretch final : public EnergyTerm {
   using EnergyTerm::EnergyTerm;
   unsigned kind() const override { return kElastic; }
   bool add(const VecX& q, Assembly& a, Record* rec) override;
+  void add_exact_remainder(const VecX& q, Assembly& a) override;
 };
 
 }  // namespace rodsim

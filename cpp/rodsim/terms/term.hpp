@@ -107,6 +107,9 @@ class EnergyTerm {
   // Adds energy (and gradient / Hessian as a asks) at the prepared iterate q; records forces
   // when rec is given. false: q is infeasible (infinite energy).
   virtual bool add(const VecX& q, Assembly& a, Record* rec) = 0;
+  // Adds the exact Hessian at q minus the one add() gives, for a term whose add() projects its
+  // Hessian to keep Newton's direction a descent one (the solver's saddle test needs the exact one).
+  virtual void add_exact_remainder(const VecX&, Assembly&) {}
   // The step was committed into s (q, v and frames are the new ones; rec holds its forces).
   virtual void end_step(const Record&, SimState&) {}
   // The lag is rebuilt from the state (after the environment changed or a restore).
