@@ -126,6 +126,12 @@ bool NewtonSolver::solve(const VecX& start, const VecX* guess, const std::vector
   const int n = static_cast<int>(q_.size());
   VecX& g = a_.gradient();
   int escapes = 0;  // saddles left in this solve
+  // At a converged iterate: leave it if it is a saddle (then Newton goes on from the new point).
+  auto escaped = [&] {
+    if (escapes >= kMaxSaddleEscapes || !at_saddle(pinned) || !leave_saddle(E, pinned)) return false;
+    ++escapes;
+    return true;
+  };
   for (int it = 0; it < max_iterations; ++it) {
     ++iterations;
     for (int i : pinned) a_.pin(i);
@@ -168,10 +174,7 @@ bool NewtonSolver::solve(const VecX& start, const VecX* guess, const std::vector
     if (!accepted) {
       // Within round-off of the minimum: keep q_ as the solution, unless it is a saddle.
       const bool done = conv || (mx < 100.0 * p_.tol_x && mt < 100.0 * p_.tol_theta);
-      if (done && escapes < kMaxSaddleEscapes && at_saddle(pinned) && leave_saddle(E, pinned)) {
-        ++escapes;
-        continue;
-      }
+      if (done && escaped()) continue;
       return done;
     }
     if (derivs && p_.expand_steps > 0 && g.dot(dq_) < 0.5 * gd) {
@@ -203,10 +206,7 @@ bool NewtonSolver::solve(const VecX& start, const VecX* guess, const std::vector
     q_ = qtrial_;
     pot_.accept();
     if (conv) {
-      if (escapes < kMaxSaddleEscapes && at_saddle(pinned) && leave_saddle(E, pinned)) {
-        ++escapes;
-        continue;
-      }
+      if (escaped()) continue;
       return true;
     }
     if (derivs) {
