@@ -81,6 +81,7 @@ def test_yaml_round_trip(tmp_path):
         ("fill: {method: random}\n", "invalid field fill.method"),
         ("epsiodes: 10\n", "invalid field epsiodes: Extra inputs are not permitted"),
         ("reset_head: true\n", "reset_head needs init"),
+        ("reset_noise: true\n", "reset_noise needs init"),
         ("fill: {method: mixed, policy_zones: [proximal]}\n", "needs init"),
         ("- a\n- b\n", "config must be a mapping of field: value, not a list"),
         ("episodes: [1, 2\n", "line 2: not valid YAML"),

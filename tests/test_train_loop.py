@@ -476,3 +476,35 @@ def test_policy_fill_and_transfer_with_head_reset(tmp_path):
     assert all(not torch.equal(online[k], source[k]) for k in heads)
     assert all(torch.equal(online[k], source[k]) for k in bodies)
     assert reset.agent.online(torch.zeros((1, *OBS_SHAPE), dtype=torch.uint8)).shape == (1, 3, 51)
+
+
+def test_transfer_with_noise_reset(tmp_path):
+    """--reset-noise: the transferred network's learned NoisyNet sigma goes back to std_init / sqrt(p) in
+    online and target before the fill; every mean weight stays the source's; a resumed run keeps the option."""
+    import math
+
+    from gwtool.agent import read_checkpoint
+    from gwtool.train.agent_io import build_agent, save_model
+
+    cfg = tiny()
+    source_agent = build_agent(cfg)
+    with torch.no_grad():
+        for net in (source_agent.online, source_agent.target):
+            for layer in net.noisy_layers().values():
+                layer.weight_sigma.mul_(0.4)  # what a trained run's noise shrank to
+                layer.bias_sigma.mul_(0.4)
+    init = save_model(source_agent, tmp_path / "init.pt", cfg, TOY, "", episodes=3)
+    source = read_checkpoint(init)["online"]
+    kept = Trainer(tiny(init=str(init), episodes=1), RunFolder(tmp_path / "m3"), progress=False).agent
+    agent = Trainer(tiny(init=str(init), reset_noise=True, episodes=1), RunFolder(tmp_path / "m3n"),
+                    progress=False).agent
+    for net_kept, net in ((kept.online, agent.online), (kept.target, agent.target)):
+        for name, layer in net.noisy_layers().items():
+            w0, b0 = layer.std_init / math.sqrt(layer.in_features), layer.std_init / math.sqrt(layer.out_features)
+            assert torch.all(layer.weight_sigma == w0) and torch.all(layer.bias_sigma == b0), name
+            assert layer.noise_scale() == pytest.approx(net_kept.noisy_layers()[name].noise_scale() / 0.4, rel=1e-5)
+            assert torch.equal(layer.weight_mu, source[f"{name}.weight_mu"])
+            assert torch.equal(layer.bias_mu, source[f"{name}.bias_mu"])
+    convs = [k for k in source if k.startswith("features.")]
+    assert convs and all(torch.equal(agent.online.state_dict()[k], source[k]) for k in convs)
+    assert tiny(init=str(init), reset_noise=True).to_dict()["reset_noise"] is True

@@ -176,6 +176,19 @@ class RainbowAgent:
         self.online.reset_noise(self.generator)
         self.weights_changed()
 
+    def reset_noise_scale(self) -> None:
+        """NoisyNet's sigma back to its initial value in every noisy layer, online and target, with the
+        optimiser's moments of sigma dropped: a transferred network explores its new stage with fresh noise,
+        not the noise its source run learned to shrink (a P2 model keeps 35-56 % of it)."""
+        targets = self.target.noisy_layers()
+        for name, layer in self.online.noisy_layers().items():
+            layer.reset_sigma()
+            targets[name].reset_sigma()
+            for p in (layer.weight_sigma, layer.bias_sigma):
+                self.optimizer.state.pop(p, None)
+        self.online.reset_noise(self.generator)
+        self.weights_changed()
+
     # ------------------------------------------------------------- checkpoints
     def metadata(self) -> dict[str, Any]:
         """What a checkpoint must match to be loaded: architecture, observation spec, actions, atoms."""

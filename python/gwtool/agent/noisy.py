@@ -45,6 +45,11 @@ class NoisyLinear(nn.Module):
         with torch.no_grad():
             self.weight_mu.uniform_(-bound, bound)
             self.bias_mu.uniform_(-bound, bound)
+        self.reset_sigma()
+
+    def reset_sigma(self) -> None:
+        """The noise scale alone back to its initial sigma = std_init / sqrt(p); the means are kept."""
+        with torch.no_grad():
             self.weight_sigma.fill_(self.std_init / math.sqrt(self.in_features))
             self.bias_sigma.fill_(self.std_init / math.sqrt(self.out_features))
 

@@ -27,7 +27,7 @@ def parse_wra(text: str | None) -> list[float] | None:
 
 
 _RESUME_FIELDS = {"phantom": ("phantom",), "stage": ("stage",), "preset": ("preset",), "init": ("init",),
-                  "reset_head": ("reset_head",), "demos": ("demos",), "fill_method": ("fill", "method"),
+                  "reset_head": ("reset_head",), "reset_noise": ("reset_noise",), "demos": ("demos",), "fill_method": ("fill", "method"),
                   "fill_steps": ("fill", "steps"), "wra": ("fill", "wra"), "seed": ("seed",)}
 
 
@@ -57,6 +57,8 @@ def register(app: typer.Typer, phantom_app: typer.Typer | None = None, demo_app:
         preset: Optional[str] = typer.Option(None, help="Experiment of Table 1: P1 P2 M1 M2 M3 D1 D2."),
         init: Optional[Path] = typer.Option(None, help="model.pt to initialise from (transfer learning)."),
         reset_head: Optional[bool] = typer.Option(None, "--reset-head", help="Re-initialise the final layer after --init."),
+        reset_noise: Optional[bool] = typer.Option(None, "--reset-noise",
+                                                   help="NoisyNet's noise scale back to its initial value after --init."),
         demos: Optional[Path] = typer.Option(None, help="Folder of demonstration episodes (DQfD)."),
         fill: Optional[str] = typer.Option(None, help="Initial replay fill: wra | policy | mixed."),
         fill_steps: Optional[int] = typer.Option(None, help="Transitions in the initial fill (Table 1: 10000/20000)."),
@@ -75,6 +77,7 @@ def register(app: typer.Typer, phantom_app: typer.Typer | None = None, demo_app:
 
         check_seed(seed)
         options = dict(phantom=phantom, stage=stage, init=str(init) if init else None, reset_head=reset_head,
+                       reset_noise=reset_noise,
                        demos=str(demos) if demos else None, fill_method=fill, fill_steps=fill_steps,
                        wra=parse_wra(wra), episodes=episodes, seed=seed)
         if resume:

@@ -92,12 +92,13 @@ def build_plan(spec: ExperimentSpec, out: str | Path, base: Path | None = None, 
         for seed in spec.seeds:
             tid = task_id(name, seed)
             parents: list[str] = []
-            init = reset_head = None
+            init = reset_head = reset_noise = None
             if node.init is not None:
                 parent = task_id(node.init.source, seed)
                 parents.append(parent)
                 init = str(out / parent / "model.pt")
                 reset_head = node.init.reset_head
+                reset_noise = node.init.reset_noise
             demo_dir, sources[name] = None, ""
             if node.demos:
                 if node.demos in spec.nodes:
@@ -115,7 +116,7 @@ def build_plan(spec: ExperimentSpec, out: str | Path, base: Path | None = None, 
             try:
                 cfg = compose_config(node.preset, yaml_data, f"node {name}", stage=node.stage,
                                      phantom=node.phantom or spec.phantom, targets=node.targets,
-                                     init=init, reset_head=reset_head,
+                                     init=init, reset_head=reset_head, reset_noise=reset_noise,
                                      demos=str(demo_dir) if demo_dir else None,
                                      episodes=node.episodes or spec.episodes, seed=seed, model=name,
                                      threads=threads)
@@ -196,7 +197,7 @@ def check_existing(task: Task) -> None:
 
     saved = load_run_config(RunFolder(task.folder)).to_dict()
     want = task.payload["config"]
-    keys = ("model", "preset", "stage", "phantom", "seed", "reset_head", "fill")
+    keys = ("model", "preset", "stage", "phantom", "seed", "reset_head", "reset_noise", "fill")
     differ = [k for k in keys if saved.get(k) != want.get(k)]
     differ += [k for k in ("init", "demos") if bool(saved.get(k)) != bool(want.get(k))]  # paths move with OUT
     if differ:

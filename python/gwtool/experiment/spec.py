@@ -22,12 +22,14 @@ SPECS_DIR = Path(__file__).resolve().parent / "specs"
 
 
 class InitEdge(BaseModel):
-    """Transfer learning: initialise from node `from`'s model.pt (same seed); `reset_head`: WI."""
+    """Transfer learning: initialise from node `from`'s model.pt (same seed); `reset_head`: WI; `reset_noise`:
+    NoisyNet's sigma back to its initial value."""
 
     model_config = ConfigDict(extra="forbid", populate_by_name=True)
 
     source: str = Field(alias="from")
     reset_head: bool | None = None  # None: the preset's own setting (D2 resets)
+    reset_noise: bool | None = None  # None: the preset's own setting (no preset resets)
 
 
 class NodeSpec(BaseModel):

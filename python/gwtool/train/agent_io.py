@@ -62,6 +62,7 @@ def model_metadata(cfg: RunConfig, phantom_id: str, phantom_hash: str, episodes:
         "episodes_trained": int(episodes),
         "init": cfg.init,
         "reset_head": cfg.reset_head,
+        "reset_noise": cfg.reset_noise,
     }
 
 

@@ -147,6 +147,7 @@ class RunConfig(TaskConfig):
     fill: FillConfig = Field(default_factory=FillConfig)
     init: str | None = None  # model.pt to initialise from (transfer learning, TR)
     reset_head: bool = False  # re-initialise the final layer after loading `init` (weight initialisation, WI)
+    reset_noise: bool = False  # NoisyNet's sigma back to its initial value after loading `init` (not in the paper)
     demos: str | None = None  # folder of demonstration episodes (DQfD, HD)
     checkpoint_every: int = Field(50, ge=1)  # episodes between resumable checkpoints
     trajectory_every: int = Field(10, ge=1)  # write the tip trajectory of every k-th episode
@@ -192,6 +193,8 @@ class RunConfig(TaskConfig):
     def _consistency(self) -> "RunConfig":
         if self.reset_head and not self.init:
             raise ValueError("reset_head needs init (a model to transfer from)")
+        if self.reset_noise and not self.init:
+            raise ValueError("reset_noise needs init (a model to transfer from)")
         if self.fill.method in ("policy", "mixed") and not self.init:
             raise ValueError(f"fill method '{self.fill.method}' acts with a transferred policy and needs init")
         return self
@@ -202,7 +205,8 @@ class RunConfig(TaskConfig):
         return {k: data[k] for k in sorted(data, key=lambda k: _YAML_ORDER.index(k) if k in _YAML_ORDER else 99)}
 
 
-_YAML_ORDER = ("model", "preset", "phantom", "stage", "targets", "episodes", "seed", "fill", "init", "reset_head", "demos",
+_YAML_ORDER = ("model", "preset", "phantom", "stage", "targets", "episodes", "seed", "fill", "init", "reset_head", "reset_noise",
+               "demos",
                "checkpoint_every", "trajectory_every", "log_every", "threads", "env_id", "env", "backend", "camera",
                "robot", "agent", "gwtool_version")
 

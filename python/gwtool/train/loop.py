@@ -104,6 +104,8 @@ class Trainer:
             self.log = EpisodeLog(folder.episodes)
             if cfg.init:
                 load_pretrained(self.agent, cfg.init, self.phantom_id, self.phantom_hash)
+                if cfg.reset_noise:
+                    self.agent.reset_noise_scale()  # before the fill, so the transferred policy's fill explores too
             self._load_demos()  # before anything is written: a bad demonstration file stops the run here
             self.counters.phase = "pretrain"
 
