@@ -507,4 +507,15 @@ def test_transfer_with_noise_reset(tmp_path):
             assert torch.equal(layer.bias_mu, source[f"{name}.bias_mu"])
     convs = [k for k in source if k.startswith("features.")]
     assert convs and all(torch.equal(agent.online.state_dict()[k], source[k]) for k in convs)
-    assert tiny(init=str(init), reset_noise=True).to_dict()["reset_noise"] is True
+    from typer.testing import CliRunner
+
+    from gwtool.cli.main import app
+
+    yaml_path = tmp_path / "c.yaml"
+    yaml_path.write_text(f"env_id: '{TOY}'\nepisodes: 1\nmax_steps: 20\nfill: {{steps: 10}}\nagent: {{hidden: 32}}\n")
+    run = ["train", "--config", str(yaml_path), "--out", str(tmp_path / "cli"), "--no-progress", "--reset-noise"]
+    res = CliRunner().invoke(app, run)
+    assert res.exit_code == 2 and "reset_noise needs init" in res.output, res.output
+    res = CliRunner().invoke(app, run + ["--init", str(init)])
+    assert res.exit_code == 0, res.output
+    assert "reset_noise: true" in (tmp_path / "cli" / "config.yaml").read_text()
