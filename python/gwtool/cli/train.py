@@ -27,8 +27,9 @@ def parse_wra(text: str | None) -> list[float] | None:
 
 
 _RESUME_FIELDS = {"phantom": ("phantom",), "stage": ("stage",), "preset": ("preset",), "init": ("init",),
-                  "reset_head": ("reset_head",), "reset_noise": ("reset_noise",), "demos": ("demos",), "fill_method": ("fill", "method"),
-                  "fill_steps": ("fill", "steps"), "wra": ("fill", "wra"), "seed": ("seed",)}
+                  "reset_head": ("reset_head",), "reset_noise": ("reset_noise",), "demos": ("demos",),
+                  "fill_method": ("fill", "method"), "fill_steps": ("fill", "steps"), "wra": ("fill", "wra"),
+                  "seed": ("seed",)}
 
 
 def check_resume_options(saved: dict, options: dict) -> None:

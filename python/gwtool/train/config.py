@@ -205,10 +205,9 @@ class RunConfig(TaskConfig):
         return {k: data[k] for k in sorted(data, key=lambda k: _YAML_ORDER.index(k) if k in _YAML_ORDER else 99)}
 
 
-_YAML_ORDER = ("model", "preset", "phantom", "stage", "targets", "episodes", "seed", "fill", "init", "reset_head", "reset_noise",
-               "demos",
-               "checkpoint_every", "trajectory_every", "log_every", "threads", "env_id", "env", "backend", "camera",
-               "robot", "agent", "gwtool_version")
+_YAML_ORDER = ("model", "preset", "phantom", "stage", "targets", "episodes", "seed", "fill", "init", "reset_head",
+               "reset_noise", "demos", "checkpoint_every", "trajectory_every", "log_every", "threads", "env_id", "env",
+               "backend", "camera", "robot", "agent", "gwtool_version")
 
 
 def validate_config(data: dict[str, Any], source: object | None = None, kind: type[TaskConfig] = RunConfig):
