@@ -93,14 +93,19 @@ def test_elastic_hessian_matches_second_differences_of_the_energy():
     assert np.allclose(H, H.T)
 
 
-def test_banded_ldlt_solves_like_dense():
-    rng = np.random.default_rng(3)
-    n, b = 60, 10
+def random_banded(rng: np.random.Generator, n: int = 60, b: int = 10) -> np.ndarray:
+    """A symmetric positive definite matrix of half bandwidth b: normal entries in the band plus 25 I."""
     A = np.zeros((n, n))
     for i in range(n):
         for j in range(max(0, i - b), i + 1):
             A[i, j] = A[j, i] = rng.normal()
-    A += 25.0 * np.eye(n)
+    return A + 25.0 * np.eye(n)
+
+
+def test_banded_ldlt_solves_like_dense():
+    rng = np.random.default_rng(3)
+    n, b = 60, 10
+    A = random_banded(rng, n, b)
     rhs = rng.normal(size=n)
     x = _rodsim.banded_solve(A, b, rhs)
     np.testing.assert_allclose(x, np.linalg.solve(A, rhs), rtol=1e-12, atol=1e-14)
@@ -111,13 +116,8 @@ def test_banded_ldlt_solves_like_dense():
 def test_banded_ldlt_gives_a_direction_of_negative_curvature():
     """A failed LDL^T at pivot k gives v = L^-T e_k (zero below k) with v'Av = D_kk < 0: the descent
     direction the solver leaves a saddle along; a positive definite matrix gives none."""
-    rng = np.random.default_rng(4)
-    n, b = 60, 10
-    A = np.zeros((n, n))
-    for i in range(n):
-        for j in range(max(0, i - b), i + 1):
-            A[i, j] = A[j, i] = rng.normal()
-    A += 25.0 * np.eye(n)
+    b = 10
+    A = random_banded(np.random.default_rng(4), 60, b)
     v, curvature = _rodsim.banded_negative_curvature(A, b)
     assert curvature == math.inf and not v.any()
     A[40, 40] -= 60.0  # one soft mode: indefinite from row 40 on
